@@ -35,6 +35,15 @@ KERNEL_NEGLIGIBLE = 1e-16
 MAX_ROLLOUT_SAMPLES = 50_000_000
 #: Largest number of kernels accepted.
 MAX_KERNELS = 1_000_000
+#: A demonstration time step below this fraction of the median step is refused: numerical
+#: derivatives over it amplify the position noise by the inverse ratio (a 1 ns step in a 500 Hz
+#: log turns millimetres into kilometres).
+MIN_STEP_REL = 1e-3
+#: Default bound on the bytes one call may allocate for its result or work arrays (2 GiB);
+#: adjustable with ``dmpkit.set_memory_limit``.
+DEFAULT_MEMORY_LIMIT = 2 << 30
+#: Largest model file a reader accepts (a model at the kernel limit is about 0.4 GB of JSON).
+MAX_MODEL_FILE_BYTES = 512 << 20
 
 FORMULATIONS = ("original", "bio", "global")
 TRAIN_METHODS = ("lwr", "ls")

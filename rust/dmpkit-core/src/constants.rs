@@ -33,3 +33,13 @@ pub const KERNEL_NEGLIGIBLE: f64 = 1e-16;
 pub const MAX_ROLLOUT_SAMPLES: usize = 50_000_000;
 /// Largest number of kernels accepted.
 pub const MAX_KERNELS: usize = 1_000_000;
+/// A demonstration time step below this fraction of the median step is refused: numerical
+/// derivatives over it amplify the position noise by the inverse ratio (a 1 ns step in a 500 Hz
+/// log turns millimetres into kilometres), and no logger produces such a step on purpose.
+pub const MIN_STEP_REL: f64 = 1e-3;
+/// Default bound on the bytes one call may allocate for its result or its work arrays
+/// (2 GiB); adjustable at run time (`set_memory_limit`).
+pub const DEFAULT_MEMORY_LIMIT: u64 = 2 << 30;
+/// Largest model file a reader accepts: a model at the kernel limit (10⁶ kernels, position and
+/// orientation) is about 0.4 GB of pretty-printed JSON; anything larger is not a model.
+pub const MAX_MODEL_FILE_BYTES: u64 = 512 << 20;

@@ -95,6 +95,9 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
         ("KERNEL_NEGLIGIBLE", c::KERNEL_NEGLIGIBLE),
         ("MAX_ROLLOUT_SAMPLES", c::MAX_ROLLOUT_SAMPLES as f64),
         ("MAX_KERNELS", c::MAX_KERNELS as f64),
+        ("MIN_STEP_REL", c::MIN_STEP_REL),
+        ("DEFAULT_MEMORY_LIMIT", c::DEFAULT_MEMORY_LIMIT as f64),
+        ("MAX_MODEL_FILE_BYTES", c::MAX_MODEL_FILE_BYTES as f64),
     ];
     let dict = pyo3::types::PyDict::new(m.py());
     for (k, v) in consts {
