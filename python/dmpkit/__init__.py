@@ -13,6 +13,7 @@ from . import clik, metrics, robots, sim
 from ._constants import FORMULATIONS
 from ._errors import DMPError
 from .dmp import CartesianDMP, DMPWarning, OrientationDMP, PositionDMP
+from .limits import get_memory_limit, memory_limit, set_memory_limit
 from .persist import dumps, load, loads
 from .quaternion import to_scalar_first, to_scalar_last
 from .rotation import Planar, Workbench, scaling_rotation
@@ -37,9 +38,12 @@ __all__ = [
     "robots",
     "sim",
     "dumps",
+    "get_memory_limit",
     "load",
     "loads",
+    "memory_limit",
     "scaling_rotation",
+    "set_memory_limit",
     "to_scalar_first",
     "to_scalar_last",
 ]

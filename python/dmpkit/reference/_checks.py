@@ -18,17 +18,23 @@ from dmpkit._constants import (
     INITIAL_VELOCITIES,
     INTEGRATORS,
     MAX_ROLLOUT_SAMPLES,
+    MIN_STEP_REL,
     QUAT_MIN_NORM,
     TRAIN_METHODS,
 )
 from dmpkit._errors import DMPError
+from dmpkit.limits import check_bytes
 
 __all__ = [
     "as_array",
     "as_quaternion",
     "as_quaternions",
     "choice",
+    "finite_output",
+    "fit_memory",
+    "output_memory",
     "positive",
+    "times",
     "stable_step",
     "time_grid_size",
 ]
@@ -128,8 +134,11 @@ def stable_step(alpha_z: float, beta_z: float, integrator: str, dt: float, tau: 
     def amplification(h: float) -> float:
         mus = np.roots([1.0, alpha_z, alpha_z * beta_z]).astype(complex)
         z = h * mus
-        r = 1 + z if integrator == "euler" else 1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24
-        return float(np.max(np.abs(r)))
+        with np.errstate(all="ignore"):
+            r = 1 + z if integrator == "euler" else 1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24
+            amp = np.abs(r)
+        # NaN or inf (absurd gains or step) is never stable
+        return float(np.max(amp)) if np.all(np.isfinite(amp)) else math.inf
 
     if amplification(dt / tau) <= 1.0 + 1e-12:  # the marginal |R| = 1 does not grow
         return
@@ -137,11 +146,109 @@ def stable_step(alpha_z: float, beta_z: float, integrator: str, dt: float, tau: 
     for _ in range(60):
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if amplification(mid) <= 1.0 + 1e-12 else (lo, mid)
+    setting = f"tau = {tau!r} s with alpha_z = {alpha_z!r}, beta_z = {beta_z!r}"
+    largest = lo * tau
+    if not (largest > 0 and np.isfinite(largest) and largest >= np.finfo(float).tiny):
+        raise DMPError(
+            f"dt: no step size integrates {setting} stably: the gains are too large for "
+            "floating-point arithmetic; use gains of a usable size (alpha_z = 4 beta_z, e.g. 80 "
+            "and 20) or a larger tau"
+        )
+    other = "integrator='rk4' or a larger tau" if integrator == "euler" else "a larger tau"
     raise DMPError(
-        f"dt: dt = {dt} s is too large for tau = {tau} s with alpha_z = {alpha_z}, beta_z = "
-        f"{beta_z}: the {integrator} integration would diverge; use dt <= {lo * tau:.4e} s "
-        "(or integrator='rk4', or a larger tau)"
+        f"dt: dt = {dt!r} s is too large for {setting}: the {integrator} integration would "
+        f"diverge; use dt <= {largest:.4e} s (or {other})"
     )
+
+
+def times(t: np.ndarray) -> None:
+    """No time step below ``MIN_STEP_REL`` times the median step: a near-duplicate stamp makes
+    the numerical derivatives over it meaningless."""
+    d = np.diff(t)
+    med = float(np.median(d))
+    small = np.flatnonzero(d < MIN_STEP_REL * med)
+    if small.size:
+        k = int(small[0])
+        raise DMPError(
+            f"t: t[{k + 1}] - t[{k}] = {float(d[k])!r} s is less than {MIN_STEP_REL!r} of the "
+            f"median step {med!r} s: a duplicated or mistimed sample; drop sample {k + 1} or "
+            "resample the demonstration"
+        )
+
+
+def output_memory(items: int, samples: int, per_item: int, shared: int) -> None:
+    """Refuse a whole-trajectory call whose result would exceed the memory limit: ``items``
+    rollouts of ``samples`` samples with ``per_item`` values each, plus ``shared`` values per
+    sample (time, phase)."""
+    per_rollout = samples * per_item
+    nbytes = 8 * (per_rollout * items + samples * shared)
+    if items <= 1:
+        check_bytes(
+            nbytes,
+            f"a rollout of {samples} samples",
+            "use a larger dt or a shorter duration, or step a runner from start(...)",
+        )
+    else:
+        from dmpkit.limits import get_memory_limit
+
+        fit = max(get_memory_limit() // (8 * per_rollout), 1)
+        check_bytes(
+            nbytes,
+            f"a batch of {items} rollouts of {samples} samples",
+            f"split the batch into chunks of at most {fit} items, or use a larger dt",
+        )
+
+
+#: Work values a fit holds per sample and part (as the compiled core counts them).
+FIT_VALUES_PER_SAMPLE = 24
+
+
+def fit_memory(samples: int, n_kernels: int, train: str, ridge: float, parts: int = 1) -> None:
+    """Refuse a fit whose work arrays (and least-squares system) exceed the memory limit."""
+    values = samples * FIT_VALUES_PER_SAMPLE
+    if train == "ls":
+        rows = samples + (n_kernels if ridge > 0 else 0)
+        values += 3 * rows * n_kernels + n_kernels**2 + 3 * rows
+    hint = (
+        "use fewer kernels, train='lwr', or a subsampled demonstration"
+        if train == "ls"
+        else "subsample the demonstration"
+    )
+    check_bytes(
+        8 * values * parts,
+        f"fitting {samples} samples with {n_kernels} kernels (train='{train}')",
+        hint,
+    )
+
+
+OVERFLOW_IN_STEP = (
+    "the step would leave the range of floating-point numbers (the state overflows); the "
+    "runner's state is unchanged: check the units of the start, goal and model, and tau"
+)
+
+
+def finite_state(rhs, y, z, x) -> None:
+    """Refuse a runner step whose new state (or its acceleration) is not finite."""
+    with np.errstate(all="ignore"):
+        ok = np.all(np.isfinite(y)) and np.all(np.isfinite(z)) and np.all(np.isfinite(rhs(y, z, x)))
+    if not (ok and np.isfinite(x)):
+        raise DMPError(OVERFLOW_IN_STEP)
+
+
+def finite_output(arrays, dt: float) -> None:
+    """Refuse a rollout whose outputs overflowed, naming the first sample that is not finite."""
+    first = None
+    for a in arrays:
+        rows = ~np.all(np.isfinite(a.reshape(a.shape[0], -1)), axis=1)
+        if rows.any():
+            k = int(np.argmax(rows))
+            first = k if first is None else min(first, k)
+    if first is not None:
+        raise DMPError(
+            f"the rollout overflows the range of floating-point numbers at sample {first} "
+            f"(t = {first * dt!r} s): the start, goal, tau or the model's values are too large "
+            "for this motion; check their units"
+        )
 
 
 def time_grid_size(duration_demo, tau_demo, dt, tau, duration) -> int:

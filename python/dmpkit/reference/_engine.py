@@ -137,6 +137,7 @@ def check_time(t) -> np.ndarray:
         raise DMPError(f"a demonstration needs at least 3 samples, got {t.shape[0]}")
     if not np.all(np.diff(t) > 0.0):
         raise DMPError("t must be strictly increasing")
+    _checks.times(t)
     return t
 
 

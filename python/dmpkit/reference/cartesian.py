@@ -9,7 +9,8 @@ import numpy as np
 
 from dmpkit._errors import DMPError
 
-from ._engine import check_dt, check_out
+from . import _checks
+from ._engine import check_dt, check_duration, check_out, check_tau, check_time
 from .orientation import OrientationEngine, OrientationRunner
 from .position import PositionEngine, PositionRunner
 
@@ -62,6 +63,8 @@ class CartesianEngine:
         list of str
             Position warnings, then orientation warnings.
         """
+        n, train, ridge = self._params[0], self._params[5], self._params[6]
+        _checks.fit_memory(check_time(t).shape[0], n, train, ridge, parts=2)
         position = PositionEngine(*self._params)
         orientation = OrientationEngine(*self._params)
         warnings = position.fit(t, y, y_dot, y_ddot, tau_demo)
@@ -121,6 +124,16 @@ class CartesianEngine:
         error (K+1, 3)
         """
         self._check_fitted()
+        fit = self._position._fitted()
+        k_steps = _checks.time_grid_size(
+            fit.duration_demo,
+            fit.tau_demo,
+            check_dt(dt),
+            check_tau(tau, fit.tau_demo),
+            check_duration(duration),
+        )
+        # position 9 and orientation 13 values per sample; time and phase for each part
+        _checks.output_memory(1, k_steps + 1, 22, 4)
         t, pos, vel, acc, ph = self._position.rollout(
             start, goal, dt, tau, duration, pos_rotation, integrator, initial_velocity
         )
@@ -161,8 +174,14 @@ class CartesianRunner:
     def step(self, dt) -> None:
         """Advance both parts by ``dt > 0``."""
         dt = check_dt(dt)
+        saved = self._pos._y, self._pos._z, self._pos._x, self._pos._t
         self._pos.step(dt)
-        self._ori.step(dt)
+        try:
+            self._ori.step(dt)
+        except DMPError:
+            # both parts step or neither
+            self._pos._y, self._pos._z, self._pos._x, self._pos._t = saved
+            raise
 
     def step_into(self, dt, out) -> None:
         """:meth:`step`, then write ``pos (3), vel (3), acc (3), quat (4), omega (3),

@@ -152,6 +152,7 @@ class OrientationEngine(EngineBase):
         q = _checks.as_quaternions("q", q)
         if q.shape[0] != n_samples:
             raise DMPError(f"q must have shape ({n_samples}, 4), got {q.shape}")
+        _checks.fit_memory(n_samples, self.n_kernels, self.train, self.ridge)
         duration = float(t[-1] - t[0])
         tau_d = tau_demo_value(tau_demo, duration)
         qc = make_sign_continuous(q)
@@ -227,6 +228,7 @@ class OrientationEngine(EngineBase):
         fit = self._fitted()
         k_steps = _checks.time_grid_size(fit.duration_demo, fit.tau_demo, dt, runner._tau, duration)
         _checks.stable_step(self.alpha_z, self.beta_z, runner._integrator, dt, runner._tau)
+        _checks.output_memory(1, k_steps + 1, 13, 2)
         return _run(runner, dt, k_steps)
 
     def rollout_batch(
@@ -253,6 +255,7 @@ class OrientationEngine(EngineBase):
         dur = check_duration(duration)
         k_steps = _checks.time_grid_size(fit.duration_demo, fit.tau_demo, dt, tau_v, dur)
         nb = q_starts.shape[0]
+        _checks.output_memory(nb, k_steps + 1, 13, 2)
         t = np.arange(k_steps + 1) * dt
         ph = fit_phase_grid(self.alpha_x, tau_v, dt, k_steps)
         quat = np.empty((nb, k_steps + 1, 4))
@@ -314,6 +317,7 @@ def _run(runner, dt: float, k_steps: int):
         omega_dot[k] = runner.omega_dot
         error[k] = runner.error
         ph[k] = runner.phase
+    _checks.finite_output((quat, omega, omega_dot, error), dt)
     return t, quat, omega, omega_dot, ph, error
 
 
@@ -350,9 +354,11 @@ class OrientationRunner:
         """Advance the state by ``dt > 0`` with the selected integrator."""
         dt = check_dt(dt)
         self._check_stable(dt)
-        self._e, self._z, self._x = integrate_step(
+        e, z, x = integrate_step(
             self._law.rhs, self._e, self._z, self._x, dt, self._tau, self._alpha_x, self._integrator
         )
+        _checks.finite_state(self._law.rhs, e, z, x)
+        self._e, self._z, self._x = e, z, x
         self._t += dt
 
     def step_into(self, dt, out) -> None:

@@ -131,6 +131,7 @@ class PositionEngine(EngineBase):
         t = check_time(t)
         n_samples = t.shape[0]
         y = _checks.as_array("y", y, (n_samples, 3))
+        _checks.fit_memory(n_samples, self.n_kernels, self.train, self.ridge)
         duration = float(t[-1] - t[0])
         tau_d = tau_demo_value(tau_demo, duration)
         yd = gradient(y, t) if y_dot is None else _checks.as_array("y_dot", y_dot, (n_samples, 3))
@@ -196,6 +197,7 @@ class PositionEngine(EngineBase):
         fit = self._fitted()
         k_steps = _checks.time_grid_size(fit.duration_demo, fit.tau_demo, dt, runner._tau, duration)
         _checks.stable_step(self.alpha_z, self.beta_z, runner._integrator, dt, runner._tau)
+        _checks.output_memory(1, k_steps + 1, 9, 2)
         return _run(runner, dt, k_steps)
 
     def rollout_batch(
@@ -220,6 +222,7 @@ class PositionEngine(EngineBase):
         tau_v = check_tau(tau, fit.tau_demo)
         dur = check_duration(duration)
         k_steps = _checks.time_grid_size(fit.duration_demo, fit.tau_demo, dt, tau_v, dur)
+        _checks.output_memory(starts.shape[0], k_steps + 1, 9, 2)
         t = np.arange(k_steps + 1) * dt
         ph = fit_phase_grid(self.alpha_x, tau_v, dt, k_steps)
         pos = np.empty((starts.shape[0], k_steps + 1, 3))
@@ -272,6 +275,7 @@ def _run(runner, dt: float, k_steps: int):
         vel[k] = runner.vel
         acc[k] = runner.acc
         ph[k] = runner.phase
+    _checks.finite_output((pos, vel, acc), dt)
     return t, pos, vel, acc, ph
 
 
@@ -304,9 +308,11 @@ class PositionRunner:
         """Advance the state by ``dt > 0`` with the selected integrator."""
         dt = check_dt(dt)
         self._check_stable(dt)
-        self._y, self._z, self._x = integrate_step(
+        y, z, x = integrate_step(
             self._law.rhs, self._y, self._z, self._x, dt, self._tau, self._alpha_x, self._integrator
         )
+        _checks.finite_state(self._law.rhs, y, z, x)
+        self._y, self._z, self._x = y, z, x
         self._t += dt
 
     def step_into(self, dt, out) -> None:

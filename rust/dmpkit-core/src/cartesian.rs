@@ -6,10 +6,17 @@ use nalgebra::Vector3;
 use crate::error::{DmpError, Result};
 use crate::formulation::ExecOptions;
 use crate::formulation::Integrator;
+use crate::interrupt::Ticker;
+use crate::memory;
 use crate::orientation::{OrientationDmp, OrientationRunner, OrientationTrajectory};
 use crate::position::{PositionDmp, PositionRunner, PositionTrajectory};
 use crate::rotation::RotationSpec;
-use crate::system::DmpConfig;
+use crate::system::{check_finite_output, check_fit_memory, check_output_memory, DmpConfig};
+
+/// Above this many demonstration samples the two parts are fitted one after the other on the
+/// calling thread, where the fit can be interrupted (each part's kernel loop still uses every
+/// core); below it they run side by side (a few milliseconds at most).
+const SIDE_BY_SIDE_MAX_SAMPLES: usize = 200_000;
 
 /// Position and orientation DMPs trained on one demonstration with one set of parameters.
 #[derive(Clone, Debug)]
@@ -39,13 +46,19 @@ impl CartesianDmp {
         y_ddot: Option<&[Vector3<f64>]>,
         tau_demo: Option<f64>,
     ) -> Result<Vec<String>> {
+        check_fit_memory(self.position.config(), t.len(), 2)?;
         let mut pos = self.position.clone();
         let mut ori = self.orientation.clone();
         // The two fits are independent: run them on two cores.
-        let (wp, wo) = rayon::join(
-            || pos.fit(t, y, y_dot, y_ddot, tau_demo),
-            || ori.fit(t, q, tau_demo),
-        );
+        let (wp, wo) = if t.len() <= SIDE_BY_SIDE_MAX_SAMPLES {
+            crate::parallel::join(
+                || pos.fit(t, y, y_dot, y_ddot, tau_demo),
+                || ori.fit(t, q, tau_demo),
+            )?
+        } else {
+            let wp = pos.fit(t, y, y_dot, y_ddot, tau_demo)?;
+            (Ok(wp), ori.fit(t, q, tau_demo))
+        };
         let mut warnings = wp?;
         warnings.extend(wo?);
         self.position = pos;
@@ -82,21 +95,24 @@ impl CartesianDmp {
         let (tau, steps) = self.position.grid(fit, dt, duration, opts)?;
         let mut run = self.start(start, goal, q0, qg, opts, ori_rotation)?;
         let n = steps + 1;
+        // position 9 and orientation 13 values per sample; time and phase for each part
+        check_output_memory(1, n, 22, 4)?;
         let mut p = PositionTrajectory {
-            t: (0..n).map(|k| k as f64 * dt).collect(),
-            pos: vec![0.0; 3 * n],
-            vel: vec![0.0; 3 * n],
-            acc: vec![0.0; 3 * n],
-            phase: vec![0.0; n],
+            t: memory::time_grid(n, dt)?,
+            pos: memory::zeros(3 * n)?,
+            vel: memory::zeros(3 * n)?,
+            acc: memory::zeros(3 * n)?,
+            phase: memory::zeros(n)?,
         };
         let mut o = OrientationTrajectory {
-            t: p.t.clone(),
-            quat: vec![0.0; 4 * n],
-            omega: vec![0.0; 3 * n],
-            omega_dot: vec![0.0; 3 * n],
-            phase: vec![0.0; n],
-            error: vec![0.0; 3 * n],
+            t: memory::time_grid(n, dt)?,
+            quat: memory::zeros(4 * n)?,
+            omega: memory::zeros(3 * n)?,
+            omega_dot: memory::zeros(3 * n)?,
+            phase: memory::zeros(n)?,
+            error: memory::zeros(3 * n)?,
         };
+        let mut ticker = Ticker::new();
         for k in 0..n {
             let (ps, os) = (&run.position.state, &run.orientation.state);
             crate::position::write_sample(ps, tau, k, &mut p.pos, &mut p.vel, &mut p.acc);
@@ -113,9 +129,18 @@ impl CartesianDmp {
             p.phase[k] = ps.x;
             o.phase[k] = os.x;
             if k < steps {
+                ticker.tick(k)?;
                 step_pair(&mut run, dt);
             }
         }
+        check_finite_output(&[(&p.pos, 3), (&p.vel, 3), (&p.acc, 3)], dt)?;
+        let arrays = [
+            (&o.quat[..], 4),
+            (&o.omega, 3),
+            (&o.omega_dot, 3),
+            (&o.error, 3),
+        ];
+        check_finite_output(&arrays, dt)?;
         Ok((p, o))
     }
 
@@ -179,12 +204,27 @@ pub struct CartesianRunner {
 }
 
 impl CartesianRunner {
-    /// Advances both parts by `dt > 0`.
+    /// Advances both parts by `dt > 0`. On error (a bad `dt`, or a step that would overflow)
+    /// the state is unchanged.
     #[inline]
     pub fn step(&mut self, dt: f64) -> Result<()> {
         self.position.check_dt(dt)?;
+        let (p, o) = (self.position.state, self.orientation.state);
+        let time = self.position.time;
         step_pair(self, dt);
-        Ok(())
+        if self.position.state.is_finite() && self.orientation.state.is_finite() {
+            return Ok(());
+        }
+        self.position.state = p;
+        self.orientation.state = o;
+        self.position.time = time;
+        self.orientation.time = time;
+        Err(DmpError::NotFinite(
+            "the step would leave the range of floating-point numbers (the state overflows); \
+             the runner's state is unchanged: check the units of the start, goal and model, and \
+             tau"
+            .into(),
+        ))
     }
 
     /// Changes both goals; on error nothing changes.

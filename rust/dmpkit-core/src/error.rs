@@ -17,7 +17,7 @@ pub enum DmpError {
     #[error("{name}: {reason}")]
     InvalidInput { name: &'static str, reason: String },
     /// An unknown option string.
-    #[error("{name} must be one of {allowed}, got {value:?}")]
+    #[error("{name} must be one of {allowed}, got {value}")]
     UnknownOption {
         name: &'static str,
         allowed: &'static str,
@@ -35,6 +35,63 @@ pub enum DmpError {
     /// A rotation specification that cannot give R_g (SPEC 5).
     #[error("rotation: {0}")]
     InvalidRotation(String),
+    /// A call that would need more memory than the limit allows (see `memory`).
+    #[error(
+        "{what} needs {} of memory, more than the limit of {}; {hint} (or raise the limit \
+         with dmpkit.set_memory_limit)",
+        show_bytes(*bytes),
+        show_bytes(*limit as u128)
+    )]
+    TooLarge {
+        what: String,
+        bytes: u128,
+        limit: u64,
+        hint: String,
+    },
+    /// The allocator refused memory within the limit (the machine is short of memory).
+    #[error("out of memory: could not allocate {}", show_bytes(*bytes))]
+    OutOfMemory { bytes: u128 },
+    /// The caller asked a long call to stop (Ctrl-C from Python).
+    #[error("interrupted")]
+    Interrupted,
+    /// A computation whose values overflowed the range of floating-point numbers.
+    #[error("{0}")]
+    NotFinite(String),
+}
+
+/// `1234567890` bytes as "1.23 GB (1234567890 bytes)".
+pub fn show_bytes(b: u128) -> String {
+    let f = b as f64;
+    let (v, unit) = if f >= 1e12 {
+        (f / 1e12, "TB")
+    } else if f >= 1e9 {
+        (f / 1e9, "GB")
+    } else if f >= 1e6 {
+        (f / 1e6, "MB")
+    } else if f >= 1e3 {
+        (f / 1e3, "kB")
+    } else {
+        return format!("{b} bytes");
+    };
+    format!("{v:.2} {unit} ({b} bytes)")
+}
+
+/// A float in a message: shortest round-trip digits, with an exponent for very large or small
+/// magnitudes (`1e308`, not 309 digits), like Python's `repr`.
+pub fn show(v: f64) -> String {
+    format!("{v:?}")
+}
+
+/// User text echoed in a message, cut to `SHOWN_CHARS` characters.
+pub fn show_text(s: &str) -> String {
+    const SHOWN_CHARS: usize = 80;
+    let n = s.chars().count();
+    if n <= SHOWN_CHARS {
+        format!("{s:?}")
+    } else {
+        let head: String = s.chars().take(SHOWN_CHARS).collect();
+        format!("{head:?}... ({n} characters)")
+    }
 }
 
 /// Result alias of the core.

@@ -27,7 +27,7 @@ macro_rules! string_enum {
                     _ => Err(DmpError::UnknownOption {
                         name: $what,
                         allowed: concat!($("'", $s, "' "),+),
-                        value: s.to_string(),
+                        value: crate::error::show_text(s),
                     }),
                 }
             }

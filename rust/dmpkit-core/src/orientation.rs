@@ -8,12 +8,19 @@ use rayon::prelude::*;
 
 use crate::error::{DmpError, Result};
 use crate::formulation::{Branch, ExecOptions, Integrator, Law};
+use crate::interrupt::Ticker;
+use crate::memory;
+use crate::parallel;
 use crate::rotation::RotationSpec;
 use crate::so3::{demo_error_branch, error_outputs, jl_inv, make_sign_continuous, quat_log, Quat};
 use crate::system::{
-    check_positive, check_stable, check_step, check_times, fit_system, step_count, DemoFrame,
-    DmpConfig, State, Trained,
+    check_finite_output, check_fit_memory, check_output_memory, check_positive, check_stable,
+    check_step, check_times, fit_system, step_count, DemoFrame, DmpConfig, State, Trained,
 };
+
+/// Values per sample of an orientation rollout: `quat` (4), `omega`, `omega_dot`, `error` (3
+/// each); `t` and `phase` are shared by a batch.
+const ORI_VALUES: usize = 13;
 use crate::train::TargetMap;
 
 /// A fitted orientation system and its demonstration's start, goal and initial error.
@@ -137,6 +144,7 @@ impl OrientationDmp {
     /// Fits `t_k, Q_k` (SPEC 6): normalises, makes the demo sign-continuous, builds `e_k` on its
     /// continuous branch and trains on it. Sign flips in the input are handled, not refused.
     pub fn fit(&mut self, t: &[f64], q: &[[f64; 4]], tau_demo: Option<f64>) -> Result<Vec<String>> {
+        check_fit_memory(&self.config, t.len(), 1)?;
         check_times(t)?;
         if q.len() != t.len() {
             return Err(DmpError::InvalidInput {
@@ -221,13 +229,14 @@ impl OrientationDmp {
         let (tau, steps) = Self::grid(fit, dt, duration, opts)?;
         let (_, goal, law, s0) = self.prepare(q0, qg, opts)?;
         let n = steps + 1;
+        check_output_memory(1, n, ORI_VALUES, 2)?;
         let mut out = OrientationTrajectory {
-            t: (0..n).map(|k| k as f64 * dt).collect(),
-            quat: vec![0.0; 4 * n],
-            omega: vec![0.0; 3 * n],
-            omega_dot: vec![0.0; 3 * n],
-            phase: vec![0.0; n],
-            error: vec![0.0; 3 * n],
+            t: memory::time_grid(n, dt)?,
+            quat: memory::zeros(4 * n)?,
+            omega: memory::zeros(3 * n)?,
+            omega_dot: memory::zeros(3 * n)?,
+            phase: memory::zeros(n)?,
+            error: memory::zeros(3 * n)?,
         };
         let OrientationTrajectory {
             quat,
@@ -237,11 +246,21 @@ impl OrientationDmp {
             error,
             ..
         } = &mut out;
-        fit.sys
-            .integrate(&law, opts.integrator, s0, dt, tau, steps, |k, s| {
+        let mut ticker = Ticker::new();
+        fit.sys.integrate(
+            &law,
+            opts.integrator,
+            s0,
+            dt,
+            tau,
+            steps,
+            |k| ticker.tick(k),
+            |k, s| {
                 write_sample(s, goal, tau, k, quat, omega, omega_dot, error);
                 phase[k] = s.x;
-            });
+            },
+        )?;
+        check_finite_output(&[(quat, 4), (omega, 3), (omega_dot, 3), (error, 3)], dt)?;
         Ok(out)
     }
 
@@ -267,27 +286,27 @@ impl OrientationDmp {
         }
         let (tau, steps) = Self::grid(fit, dt, duration, opts)?;
         let n = steps + 1;
-        let items: Vec<(Quat, Law, State)> = q0s
-            .iter()
-            .zip(qgs)
-            .enumerate()
-            .map(|(i, (a, b))| {
-                self.prepare(*a, *b, opts)
-                    .map(|(_, g, l, s)| (g, l, s))
-                    .map_err(|e| DmpError::InvalidInput {
-                        name: "q_starts/q_goals",
-                        reason: format!("item {i}: {e}"),
-                    })
-            })
-            .collect::<Result<_>>()?;
+        check_output_memory(q0s.len(), n, ORI_VALUES, 2)?;
+        let mut items: Vec<(Quat, Law, State)> = memory::with_capacity(q0s.len())?;
+        let prepared = q0s.iter().zip(qgs).enumerate().map(|(i, (a, b))| {
+            self.prepare(*a, *b, opts)
+                .map(|(_, g, l, s)| (g, l, s))
+                .map_err(|e| DmpError::InvalidInput {
+                    name: "q_starts/q_goals",
+                    reason: format!("item {i}: {e}"),
+                })
+        });
+        for item in prepared {
+            items.push(item?);
+        }
         let b = items.len();
         let mut out = OrientationTrajectory {
-            t: (0..n).map(|k| k as f64 * dt).collect(),
-            quat: vec![0.0; 4 * n * b],
-            omega: vec![0.0; 3 * n * b],
-            omega_dot: vec![0.0; 3 * n * b],
-            phase: vec![0.0; n],
-            error: vec![0.0; 3 * n * b],
+            t: memory::time_grid(n, dt)?,
+            quat: memory::zeros(4 * n * b)?,
+            omega: memory::zeros(3 * n * b)?,
+            omega_dot: memory::zeros(3 * n * b)?,
+            phase: memory::zeros(n)?,
+            error: memory::zeros(3 * n * b)?,
         };
         let decay = crate::basis::phase_decay(fit.sys.alpha_x, dt, tau);
         let mut x = 1.0;
@@ -295,18 +314,41 @@ impl OrientationDmp {
             *p = x;
             x = crate::basis::decay_phase(x, decay);
         }
-        out.quat
-            .par_chunks_mut(4 * n)
-            .zip(out.omega.par_chunks_mut(3 * n))
-            .zip(out.omega_dot.par_chunks_mut(3 * n))
-            .zip(out.error.par_chunks_mut(3 * n))
-            .zip(items.par_iter())
-            .for_each(|((((quat, omega), omega_dot), error), (goal, law, s0))| {
-                fit.sys
-                    .integrate(law, opts.integrator, *s0, dt, tau, steps, |k, s| {
-                        write_sample(s, *goal, tau, k, quat, omega, omega_dot, error);
-                    });
-            });
+        let OrientationTrajectory {
+            quat,
+            omega,
+            omega_dot,
+            error,
+            ..
+        } = &mut out;
+        parallel::run(b.saturating_mul(n), |stop| {
+            quat.par_chunks_mut(4 * n)
+                .zip(omega.par_chunks_mut(3 * n))
+                .zip(omega_dot.par_chunks_mut(3 * n))
+                .zip(error.par_chunks_mut(3 * n))
+                .zip(items.par_iter())
+                .enumerate()
+                .try_for_each(
+                    |(i, ((((quat, omega), omega_dot), error), (goal, law, s0)))| {
+                        fit.sys.integrate(
+                            law,
+                            opts.integrator,
+                            *s0,
+                            dt,
+                            tau,
+                            steps,
+                            |k| match k % crate::interrupt::TICK_EVERY {
+                                0 => parallel::check(stop),
+                                _ => Ok(()),
+                            },
+                            |k, s| write_sample(s, *goal, tau, k, quat, omega, omega_dot, error),
+                        )?;
+                        let arrays = [(&quat[..], 4), (omega, 3), (omega_dot, 3), (error, 3)];
+                        check_finite_output(&arrays, dt)
+                            .map_err(|e| DmpError::NotFinite(format!("item {i}: {e}")))
+                    },
+                )
+        })??;
         Ok(out)
     }
 
@@ -369,13 +411,14 @@ impl OrientationRunner {
         )
     }
 
-    /// Advances by `dt > 0` seconds.
+    /// Advances by `dt > 0` seconds. On error (a bad `dt`, or a step that would overflow)
+    /// the state is unchanged.
     #[inline]
     pub fn step(&mut self, dt: f64) -> Result<()> {
         self.check_dt(dt)?;
         self.fit
             .sys
-            .step(&self.law, self.integrator, &mut self.state, dt, self.tau);
+            .step_checked(&self.law, self.integrator, &mut self.state, dt, self.tau)?;
         self.time += dt;
         Ok(())
     }

@@ -8,10 +8,14 @@ use rayon::prelude::*;
 
 use crate::error::{DmpError, Result};
 use crate::formulation::{ExecOptions, Integrator, Law};
+use crate::interrupt::Ticker;
+use crate::memory;
+use crate::parallel;
 use crate::rotation::RotationSpec;
 use crate::system::{
-    check_curve, check_point, check_positive, check_stable, check_step, check_times, fit_system,
-    step_count, DemoFrame, DmpConfig, State, Trained,
+    check_curve, check_finite_output, check_fit_memory, check_output_memory, check_point,
+    check_positive, check_stable, check_step, check_times, fit_system, step_count, DemoFrame,
+    DmpConfig, State, Trained,
 };
 use crate::train::TargetMap;
 
@@ -38,6 +42,10 @@ impl PositionFit {
         self.sys.law(*goal, new, demo, -1.0, rotation, "position")
     }
 }
+
+/// Values per sample of a position rollout: `pos`, `vel`, `acc` (3 each); `t` and `phase`
+/// are shared by a batch.
+const POS_VALUES: usize = 9;
 
 /// A position trajectory, samples `k = 0..=K` at `t_k = k·dt`; 3-vectors flattened row-major.
 #[derive(Clone, Debug, PartialEq, Default)]
@@ -120,6 +128,7 @@ impl PositionDmp {
         y_ddot: Option<&[Vector3<f64>]>,
         tau_demo: Option<f64>,
     ) -> Result<Vec<String>> {
+        check_fit_memory(&self.config, t.len(), 1)?;
         check_times(t)?;
         check_curve(y, t.len(), "y")?;
         if let Some(v) = y_dot {
@@ -175,12 +184,13 @@ impl PositionDmp {
         let (tau, steps) = self.grid(fit, dt, duration, opts)?;
         let law = fit.law(start, goal, &opts.rotation)?;
         let n = steps + 1;
+        check_output_memory(1, n, POS_VALUES, 2)?;
         let mut out = PositionTrajectory {
-            t: (0..n).map(|k| k as f64 * dt).collect(),
-            pos: vec![0.0; 3 * n],
-            vel: vec![0.0; 3 * n],
-            acc: vec![0.0; 3 * n],
-            phase: vec![0.0; n],
+            t: memory::time_grid(n, dt)?,
+            pos: memory::zeros(3 * n)?,
+            vel: memory::zeros(3 * n)?,
+            acc: memory::zeros(3 * n)?,
+            phase: memory::zeros(n)?,
         };
         let s0 = fit.sys.initial_state(&law, *start, opts.initial_velocity);
         let PositionTrajectory {
@@ -190,11 +200,21 @@ impl PositionDmp {
             phase,
             ..
         } = &mut out;
-        fit.sys
-            .integrate(&law, opts.integrator, s0, dt, tau, steps, |k, s| {
+        let mut ticker = Ticker::new();
+        fit.sys.integrate(
+            &law,
+            opts.integrator,
+            s0,
+            dt,
+            tau,
+            steps,
+            |k| ticker.tick(k),
+            |k, s| {
                 write_sample(s, tau, k, pos, vel, acc);
                 phase[k] = s.x;
-            });
+            },
+        )?;
+        check_finite_output(&[(pos, 3), (vel, 3), (acc, 3)], dt)?;
         Ok(out)
     }
 
@@ -221,28 +241,28 @@ impl PositionDmp {
         }
         let (tau, steps) = self.grid(fit, dt, duration, opts)?;
         let n = steps + 1;
+        check_output_memory(starts.len(), n, POS_VALUES, 2)?;
         // Laws first, serially: a bad item is reported by index before any work starts.
-        let laws: Vec<Law> = starts
-            .iter()
-            .zip(goals)
-            .enumerate()
-            .map(|(i, (s, g))| {
-                check_point(s, "starts")
-                    .and_then(|_| check_point(g, "goals"))
-                    .and_then(|_| fit.law(s, g, &opts.rotation))
-                    .map_err(|e| DmpError::InvalidInput {
-                        name: "starts/goals",
-                        reason: format!("item {i}: {e}"),
-                    })
-            })
-            .collect::<Result<_>>()?;
+        let mut laws: Vec<Law> = memory::with_capacity(starts.len())?;
+        let items = starts.iter().zip(goals).enumerate().map(|(i, (s, g))| {
+            check_point(s, "starts")
+                .and_then(|_| check_point(g, "goals"))
+                .and_then(|_| fit.law(s, g, &opts.rotation))
+                .map_err(|e| DmpError::InvalidInput {
+                    name: "starts/goals",
+                    reason: format!("item {i}: {e}"),
+                })
+        });
+        for law in items {
+            laws.push(law?);
+        }
         let b = starts.len();
         let mut out = PositionTrajectory {
-            t: (0..n).map(|k| k as f64 * dt).collect(),
-            pos: vec![0.0; 3 * n * b],
-            vel: vec![0.0; 3 * n * b],
-            acc: vec![0.0; 3 * n * b],
-            phase: vec![0.0; n],
+            t: memory::time_grid(n, dt)?,
+            pos: memory::zeros(3 * n * b)?,
+            vel: memory::zeros(3 * n * b)?,
+            acc: memory::zeros(3 * n * b)?,
+            phase: memory::zeros(n)?,
         };
         // The phase does not depend on the item: the same recurrence as `Trained::step`.
         let decay = crate::basis::phase_decay(fit.sys.alpha_x, dt, tau);
@@ -252,18 +272,32 @@ impl PositionDmp {
             x = crate::basis::decay_phase(x, decay);
         }
         let chunk = 3 * n;
-        out.pos
-            .par_chunks_mut(chunk)
-            .zip(out.vel.par_chunks_mut(chunk))
-            .zip(out.acc.par_chunks_mut(chunk))
-            .zip(laws.par_iter().zip(starts.par_iter()))
-            .for_each(|(((pos, vel), acc), (law, start))| {
-                let s0 = fit.sys.initial_state(law, *start, opts.initial_velocity);
-                fit.sys
-                    .integrate(law, opts.integrator, s0, dt, tau, steps, |k, s| {
-                        write_sample(s, tau, k, pos, vel, acc);
-                    });
-            });
+        let PositionTrajectory { pos, vel, acc, .. } = &mut out;
+        parallel::run(b.saturating_mul(n), |stop| {
+            pos.par_chunks_mut(chunk)
+                .zip(vel.par_chunks_mut(chunk))
+                .zip(acc.par_chunks_mut(chunk))
+                .zip(laws.par_iter().zip(starts.par_iter()))
+                .enumerate()
+                .try_for_each(|(i, (((pos, vel), acc), (law, start)))| {
+                    let s0 = fit.sys.initial_state(law, *start, opts.initial_velocity);
+                    fit.sys.integrate(
+                        law,
+                        opts.integrator,
+                        s0,
+                        dt,
+                        tau,
+                        steps,
+                        |k| match k % crate::interrupt::TICK_EVERY {
+                            0 => parallel::check(stop),
+                            _ => Ok(()),
+                        },
+                        |k, s| write_sample(s, tau, k, pos, vel, acc),
+                    )?;
+                    check_finite_output(&[(pos, 3), (vel, 3), (acc, 3)], dt)
+                        .map_err(|e| DmpError::NotFinite(format!("item {i}: {e}")))
+                })
+        })??;
         Ok(out)
     }
 
@@ -327,13 +361,14 @@ impl PositionRunner {
         )
     }
 
-    /// Advances by `dt > 0` seconds.
+    /// Advances by `dt > 0` seconds. On error (a bad `dt`, or a step that would overflow)
+    /// the state is unchanged.
     #[inline]
     pub fn step(&mut self, dt: f64) -> Result<()> {
         self.check_dt(dt)?;
         self.fit
             .sys
-            .step(&self.law, self.integrator, &mut self.state, dt, self.tau);
+            .step_checked(&self.law, self.integrator, &mut self.state, dt, self.tau)?;
         self.time += dt;
         Ok(())
     }

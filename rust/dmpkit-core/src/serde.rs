@@ -6,7 +6,7 @@ use ::serde::{Deserialize, Serialize};
 use nalgebra::Vector3;
 
 use crate::basis::Basis;
-use crate::error::{DmpError, Result};
+use crate::error::{show, show_text, DmpError, Result};
 use crate::formulation::{Formulation, TrainMethod};
 use crate::orientation::{OrientationDmp, OrientationFit};
 use crate::position::{PositionDmp, PositionFit};
@@ -18,6 +18,10 @@ use crate::CartesianDmp;
 pub const FORMAT_NAME: &str = "dmpkit-model";
 /// The version this build writes and reads.
 pub const FORMAT_VERSION: u32 = 1;
+
+/// Stored kernel centres and widths must equal the ones the parameters give to this relative
+/// tolerance (both backends compute them with `exp`, which may differ in the last bits).
+const STORED_KERNEL_RTOL: f64 = 1e-9;
 
 /// The constructor parameters.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -205,6 +209,54 @@ fn trained(cfg: &DmpConfig, p: &PartDoc, what: &str) -> Result<Trained> {
             "{what}: kernel widths must be > 0 and centres strictly decreasing"
         )));
     }
+    // The kernels are a function of the parameters and the demo's T_d/τ_d (SPEC 2): a file
+    // whose kernels are not those is not a model this library wrote, and its values need not
+    // stay finite in use (centres outside (0, 1], widths unrelated to the spacing).
+    let expected = Basis::new(
+        n,
+        cfg.alpha_x,
+        p.duration_demo / p.tau_demo,
+        cfg.kernel_width,
+    );
+    let off = |a: &[f64], b: &[f64]| {
+        a.iter()
+            .zip(b)
+            .position(|(x, y)| !((x - y).abs() <= STORED_KERNEL_RTOL * y.abs()))
+    };
+    if let Some(i) = off(&p.centers, &expected.centers) {
+        return Err(corrupt(format!(
+            "{what}.centers[{i}] = {} is not the centre {} that alpha_x, tau_demo and \
+             duration_demo give",
+            show(p.centers[i]),
+            show(expected.centers[i])
+        )));
+    }
+    if let Some(i) = off(&p.widths, &expected.widths) {
+        return Err(corrupt(format!(
+            "{what}.widths[{i}] = {} is not the width {} that the centres and kernel_width give",
+            show(p.widths[i]),
+            show(expected.widths[i])
+        )));
+    }
+    // F(x) is a convex combination of the weights times x ≤ 1: sums of |w| that are finite keep
+    // every forcing value finite
+    for j in 0..3 {
+        let total: f64 = p.weights.iter().map(|w| w[j].abs()).sum();
+        if !total.is_finite() {
+            return Err(corrupt(format!(
+                "{what}.weights: column {j} sums to more than the floating-point range"
+            )));
+        }
+    }
+    if let Some(n) = p.plane_normal {
+        let len = Vector3::from(n).norm();
+        if !((len - 1.0).abs() <= 1e-9) {
+            return Err(corrupt(format!(
+                "{what}.plane_normal must be a unit vector, its norm is {}",
+                show(len)
+            )));
+        }
+    }
     Ok(Trained {
         formulation: cfg.formulation,
         basis: Basis {
@@ -270,8 +322,8 @@ fn orientation_fit(cfg: &DmpConfig, p: &PartDoc) -> Result<OrientationFit> {
 pub fn from_doc(doc: &ModelDoc) -> Result<Model> {
     if doc.format != FORMAT_NAME {
         return Err(corrupt(format!(
-            "format is {:?}, expected {FORMAT_NAME:?}: not a dmpkit model file",
-            doc.format
+            "format is {}, expected {FORMAT_NAME:?}: not a dmpkit model file",
+            show_text(&doc.format)
         )));
     }
     if doc.version != FORMAT_VERSION {
@@ -310,6 +362,9 @@ pub fn from_doc(doc: &ModelDoc) -> Result<Model> {
         Some(f) => OrientationDmp::from_fit(cfg, f),
         None => OrientationDmp::new(cfg),
     };
+    if let (Some(a), Some(b)) = (&doc.position, &doc.orientation) {
+        check_parts_agree(a, b)?;
+    }
     match doc.kind.as_str() {
         "position" if doc.orientation.is_none() => Ok(Model::Position(pdmp(pos))),
         "orientation" if doc.position.is_none() => Ok(Model::Orientation(odmp(ori))),
@@ -318,17 +373,53 @@ pub fn from_doc(doc: &ModelDoc) -> Result<Model> {
             orientation: odmp(ori),
         })),
         k => Err(corrupt(format!(
-            "kind {k:?} with these parts is not a model: expected \"position\" (position part \
-             only), \"orientation\" (orientation part only) or \"cartesian\" (both or neither)"
+            "kind {} with these parts is not a model: expected \"position\" (position part \
+             only), \"orientation\" (orientation part only) or \"cartesian\" (both or neither)",
+            show_text(k)
         ))),
     }
 }
 
-/// Reads a model from JSON text.
+/// The two parts of a Cartesian model share one phase, one τ and one time grid: the same
+/// kernels and demo timing, bit for bit (both are computed from the same demonstration).
+fn check_parts_agree(a: &PartDoc, b: &PartDoc) -> Result<()> {
+    let same = |x: &[f64], y: &[f64]| x.len() == y.len() && x.iter().zip(y).all(|(p, q)| p == q);
+    let checks = [
+        ("tau_demo", a.tau_demo == b.tau_demo),
+        ("duration_demo", a.duration_demo == b.duration_demo),
+        ("centers", same(&a.centers, &b.centers)),
+        ("widths", same(&a.widths, &b.widths)),
+    ];
+    match checks.iter().find(|(_, ok)| !ok) {
+        None => Ok(()),
+        Some((field, _)) => Err(corrupt(format!(
+            "position.{field} and orientation.{field} differ: the two parts of a Cartesian model \
+             share one phase and time grid, so this file was not written by dmpkit or was edited"
+        ))),
+    }
+}
+
+/// Reads a model from JSON text (a leading UTF-8 byte-order mark is skipped).
 pub fn from_json(text: &str) -> Result<Model> {
-    let doc: ModelDoc = serde_json::from_str(text)
-        .map_err(|e| corrupt(format!("not a valid dmpkit model file: {e}")))?;
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    let doc: ModelDoc = serde_json::from_str(text).map_err(|e| {
+        corrupt(format!(
+            "not a valid dmpkit model file: {}",
+            cut(&e.to_string())
+        ))
+    })?;
     from_doc(&doc)
+}
+
+/// A parser message cut to a readable length (it may quote a huge field name or value).
+fn cut(msg: &str) -> String {
+    const MAX: usize = 240;
+    if msg.chars().count() <= MAX {
+        msg.to_string()
+    } else {
+        let head: String = msg.chars().take(MAX).collect();
+        format!("{head}...")
+    }
 }
 
 #[cfg(test)]

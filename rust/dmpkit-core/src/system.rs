@@ -4,7 +4,8 @@
 use nalgebra::{Matrix3, Vector3};
 
 use crate::basis::{decay_phase, phase_decay, Basis};
-use crate::error::{DmpError, Result};
+use crate::constants::MIN_STEP_REL;
+use crate::error::{show, DmpError, Result};
 use crate::formulation::{
     diag_ratio, Formulation, Gains, InitialVelocity, Integrator, Law, TrainMethod,
 };
@@ -38,7 +39,7 @@ fn positive(name: &'static str, v: f64) -> Result<()> {
         Err(DmpError::InvalidParameter {
             name,
             requirement: "a finite number > 0",
-            value: format!("{v}"),
+            value: show(v),
         })
     }
 }
@@ -72,11 +73,20 @@ impl DmpConfig {
         positive("beta_z", beta_z)?;
         positive("alpha_x", alpha_x)?;
         positive("kernel_width", kernel_width)?;
+        // the integration multiplies the gains (α_zβ_z, α_z² in the stability check): their
+        // products must be numbers too
+        if !(alpha_z * beta_z).is_finite() || !(alpha_z * alpha_z).is_finite() {
+            return Err(DmpError::InvalidParameter {
+                name: "alpha_z, beta_z",
+                requirement: "small enough that alpha_z * beta_z and alpha_z**2 are finite",
+                value: format!("{} and {}", show(alpha_z), show(beta_z)),
+            });
+        }
         if !(ridge.is_finite() && ridge >= 0.0) {
             return Err(DmpError::InvalidParameter {
                 name: "ridge",
                 requirement: "a finite number >= 0",
-                value: format!("{ridge}"),
+                value: show(ridge),
             });
         }
         Ok(DmpConfig {
@@ -114,7 +124,9 @@ pub struct Trained {
     pub plane_normal: Option<Vector3<f64>>,
 }
 
-/// Checks a demonstration time vector: ≥ 3 finite, strictly increasing samples (SPEC 6).
+/// Checks a demonstration time vector: ≥ 3 finite, strictly increasing samples (SPEC 6), and
+/// no step below `MIN_STEP_REL` times the median step (a near-duplicate stamp: the numerical
+/// derivatives over it would amplify the position noise by the inverse ratio).
 pub fn check_times(t: &[f64]) -> Result<()> {
     if t.len() < 3 {
         return Err(DmpError::InvalidInput {
@@ -128,7 +140,7 @@ pub fn check_times(t: &[f64]) -> Result<()> {
     if let Some(k) = t.iter().position(|v| !v.is_finite()) {
         return Err(DmpError::InvalidInput {
             name: "t",
-            reason: format!("t[{k}] = {} is not finite", t[k]),
+            reason: format!("t[{k}] = {} is not finite", show(t[k])),
         });
     }
     if let Some(k) = t.windows(2).position(|w| w[1] <= w[0]) {
@@ -137,12 +149,46 @@ pub fn check_times(t: &[f64]) -> Result<()> {
             reason: format!(
                 "time stamps must be strictly increasing, but t[{}] = {} <= t[{k}] = {}",
                 k + 1,
-                t[k + 1],
-                t[k]
+                show(t[k + 1]),
+                show(t[k])
+            ),
+        });
+    }
+    let mut steps: Vec<f64> = crate::memory::with_capacity(t.len() - 1)?;
+    steps.extend(t.windows(2).map(|w| w[1] - w[0]));
+    let median = median(&mut steps);
+    if let Some(k) = t
+        .windows(2)
+        .position(|w| w[1] - w[0] < MIN_STEP_REL * median)
+    {
+        return Err(DmpError::InvalidInput {
+            name: "t",
+            reason: format!(
+                "t[{}] - t[{k}] = {} s is less than {} of the median step {} s: a duplicated \
+                 or mistimed sample (its numerical derivatives would be meaningless); drop \
+                 sample {} or resample the demonstration",
+                k + 1,
+                show(t[k + 1] - t[k]),
+                show(MIN_STEP_REL),
+                show(median),
+                k + 1
             ),
         });
     }
     Ok(())
+}
+
+/// The median as `numpy.median` defines it (the mean of the two middle values for an even
+/// count); reorders `v`. `v` is not empty.
+fn median(v: &mut [f64]) -> f64 {
+    let n = v.len();
+    let cmp = |a: &f64, b: &f64| a.total_cmp(b);
+    let (_, &mut hi, _) = v.select_nth_unstable_by(n / 2, cmp);
+    if n % 2 == 1 {
+        return hi;
+    }
+    let lo = v[..n / 2].iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    0.5 * (lo + hi)
 }
 
 /// Checks that a sampled 3-D curve has `n` finite samples.
@@ -156,7 +202,12 @@ pub fn check_curve(v: &[Vector3<f64>], n: usize, name: &'static str) -> Result<(
     if let Some(k) = v.iter().position(|p| !p.iter().all(|c| c.is_finite())) {
         return Err(DmpError::InvalidInput {
             name,
-            reason: format!("sample {k} is not finite: {:?}", v[k].as_slice()),
+            reason: format!(
+                "sample {k} is not finite: [{}, {}, {}]",
+                show(v[k].x),
+                show(v[k].y),
+                show(v[k].z)
+            ),
         });
     }
     Ok(())
@@ -416,7 +467,8 @@ impl Trained {
     }
 
     /// Integrates `steps` steps from `s`, calling `sink(k, &state)` for `k = 0..=steps`
-    /// (sample `k` is the state at step `k`, SPEC 7).
+    /// (sample `k` is the state at step `k`, SPEC 7) and `check(k)` before each step, which
+    /// may stop the integration with an error (an interruption).
     #[allow(clippy::too_many_arguments)]
     pub fn integrate<S: FnMut(usize, &State)>(
         &self,
@@ -426,14 +478,78 @@ impl Trained {
         dt: f64,
         tau: f64,
         steps: usize,
+        mut check: impl FnMut(usize) -> Result<()>,
         mut sink: S,
-    ) {
+    ) -> Result<()> {
         for k in 0..=steps {
             sink(k, &s);
             if k < steps {
+                check(k)?;
                 self.step(law, integrator, &mut s, dt, tau);
             }
         }
+        Ok(())
+    }
+
+    /// One runner step (SPEC 7) that keeps the state when the result would not be finite.
+    #[inline]
+    pub fn step_checked(
+        &self,
+        law: &Law,
+        integrator: Integrator,
+        s: &mut State,
+        dt: f64,
+        tau: f64,
+    ) -> Result<()> {
+        let before = *s;
+        self.step(law, integrator, s, dt, tau);
+        if s.is_finite() {
+            Ok(())
+        } else {
+            *s = before;
+            Err(overflow_in_step())
+        }
+    }
+}
+
+impl State {
+    /// Whether every component is a finite number.
+    #[inline]
+    pub fn is_finite(&self) -> bool {
+        self.y
+            .iter()
+            .chain(&self.z)
+            .chain(&self.r)
+            .all(|v| v.is_finite())
+            && self.x.is_finite()
+    }
+}
+
+#[cold]
+fn overflow_in_step() -> DmpError {
+    DmpError::NotFinite(
+        "the step would leave the range of floating-point numbers (the state overflows); \
+         the runner's state is unchanged: check the units of the start, goal and model, and tau"
+            .into(),
+    )
+}
+
+/// Refuses a rollout whose outputs are not all finite, naming the first sample that is not:
+/// the motion overflowed the floating-point range (absurd units, gains or model values).
+/// `width` is the number of values per sample in each array.
+pub fn check_finite_output(arrays: &[(&[f64], usize)], dt: f64) -> Result<()> {
+    let first = arrays
+        .iter()
+        .filter_map(|(a, w)| a.iter().position(|v| !v.is_finite()).map(|i| i / w))
+        .min();
+    match first {
+        None => Ok(()),
+        Some(k) => Err(DmpError::NotFinite(format!(
+            "the rollout overflows the range of floating-point numbers at sample {k} (t = {} \
+             s): the start, goal, tau or the model's values are too large for this motion; \
+             check their units",
+            show(k as f64 * dt)
+        ))),
     }
 }
 
@@ -470,22 +586,23 @@ fn amplification(gains: Gains, integrator: Integrator, h: f64) -> f64 {
     } else {
         [Complex::new(re, im), Complex::new(re, -im)]
     };
-    mus.iter()
-        .map(|mu| {
-            let z = mu * h;
-            let r = match integrator {
-                Integrator::Euler => Complex::new(1.0, 0.0) + z,
-                Integrator::Rk4 => {
-                    Complex::new(1.0, 0.0)
-                        + z
-                        + z * z / 2.0
-                        + z * z * z / 6.0
-                        + z * z * z * z / 24.0
-                }
-            };
-            r.norm()
-        })
-        .fold(0.0, f64::max)
+    let [ra, rb] = mus.map(|mu| {
+        let z = mu * h;
+        let r = match integrator {
+            Integrator::Euler => Complex::new(1.0, 0.0) + z,
+            Integrator::Rk4 => {
+                Complex::new(1.0, 0.0) + z + z * z / 2.0 + z * z * z / 6.0 + z * z * z * z / 24.0
+            }
+        };
+        r.norm()
+    });
+    // a NaN or infinite amplification (absurd gains or step) is not stable: never let the
+    // comparison below read it as small
+    if ra.is_finite() && rb.is_finite() {
+        ra.max(rb)
+    } else {
+        f64::INFINITY
+    }
 }
 
 /// Refuses a step `dt` for which the integration of SPEC 7 would diverge (SPEC 7 leaves the
@@ -506,15 +623,34 @@ pub fn check_stable(gains: Gains, integrator: Integrator, dt: f64, tau: f64) -> 
             hi = mid;
         }
     }
+    let largest = lo * tau;
+    let setting = format!(
+        "tau = {} s with alpha_z = {}, beta_z = {}",
+        show(tau),
+        show(gains.alpha_z),
+        show(gains.beta_z)
+    );
+    if !(largest > 0.0 && largest.is_normal()) {
+        return Err(DmpError::InvalidInput {
+            name: "dt",
+            reason: format!(
+                "no step size integrates {setting} stably: the gains are too large for \
+                 floating-point arithmetic; use gains of a usable size (alpha_z = 4 beta_z, e.g. \
+                 80 and 20) or a larger tau"
+            ),
+        });
+    }
+    let other = match integrator {
+        Integrator::Euler => "integrator='rk4' or a larger tau",
+        Integrator::Rk4 => "a larger tau",
+    };
     Err(DmpError::InvalidInput {
         name: "dt",
         reason: format!(
-            "dt = {dt} s is too large for tau = {tau} s with alpha_z = {}, beta_z = {}: the {} \
-             integration would diverge; use dt <= {:.4e} s (or integrator='rk4', or a larger tau)",
-            gains.alpha_z,
-            gains.beta_z,
+            "dt = {} s is too large for {setting}: the {} integration would diverge; use dt <= \
+             {largest:.4e} s (or {other})",
+            show(dt),
             integrator.name(),
-            lo * tau
         ),
     })
 }
@@ -546,9 +682,11 @@ pub fn step_count(duration: f64, dt: f64) -> Result<usize> {
         return Err(DmpError::InvalidInput {
             name: "dt",
             reason: format!(
-                "a rollout of {k:e} samples (duration {duration} s, dt {dt} s) is too long to \
-                 return at once (limit {MAX_ROLLOUT_SAMPLES}); use a larger dt, or step a runner \
-                 from start(...)"
+                "a rollout of {k:e} samples (duration {} s, dt {} s) is too long to return at \
+                 once (limit {MAX_ROLLOUT_SAMPLES}); use a larger dt, or step a runner from \
+                 start(...)",
+                show(duration),
+                show(dt)
             ),
         });
     }
@@ -565,4 +703,63 @@ pub fn check_global_execution(new_norm: f64, demo_norm: f64, what: &str) -> Resu
         )));
     }
     Ok(())
+}
+
+/// Refuses a whole-trajectory call before it allocates when its result would exceed the
+/// memory limit (see `memory`): `items` rollouts (1 for a single rollout) of `samples` samples,
+/// each with `per_item` values per sample, plus `shared` values per sample (time, phase).
+pub fn check_output_memory(
+    items: usize,
+    samples: usize,
+    per_item: usize,
+    shared: usize,
+) -> Result<()> {
+    let per_rollout = samples as u128 * per_item as u128;
+    let values = per_rollout * items as u128 + samples as u128 * shared as u128;
+    let bytes = crate::memory::f64_bytes(values);
+    if items <= 1 {
+        crate::memory::check(
+            bytes,
+            || format!("a rollout of {samples} samples"),
+            "use a larger dt or a shorter duration, or step a runner from start(...)",
+        )
+    } else {
+        let fit =
+            (crate::memory::memory_limit() as u128 / crate::memory::f64_bytes(per_rollout)).max(1);
+        crate::memory::check(
+            bytes,
+            || format!("a batch of {items} rollouts of {samples} samples"),
+            &format!("split the batch into chunks of at most {fit} items, or use a larger dt"),
+        )
+    }
+}
+
+/// Work values a fit holds per demonstration sample and part (derivatives, phase, targets, and
+/// for orientation the normalised quaternions and the error curve), rounded up.
+const FIT_VALUES_PER_SAMPLE: u128 = 24;
+
+/// Refuses a fit before it allocates when its work arrays would exceed the memory limit:
+/// `parts` systems (2 for a Cartesian DMP, fitted at the same time) of `samples` samples, and
+/// for least squares the dense `(T + N) × N` system and its SVD factors.
+pub fn check_fit_memory(cfg: &DmpConfig, samples: usize, parts: usize) -> Result<()> {
+    let (t, n) = (samples as u128, cfg.n_kernels as u128);
+    let mut values = t * FIT_VALUES_PER_SAMPLE;
+    if cfg.train == TrainMethod::Ls {
+        let rows = t + if cfg.ridge > 0.0 { n } else { 0 };
+        values += 3 * rows * n + n * n + 3 * rows;
+    }
+    let hint = match cfg.train {
+        TrainMethod::Ls => "use fewer kernels, train='lwr', or a subsampled demonstration",
+        TrainMethod::Lwr => "subsample the demonstration",
+    };
+    crate::memory::check(
+        crate::memory::f64_bytes(values * parts as u128),
+        || {
+            format!(
+                "fitting {samples} samples with {n} kernels (train='{}')",
+                cfg.train.name()
+            )
+        },
+        hint,
+    )
 }

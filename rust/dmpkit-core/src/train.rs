@@ -142,7 +142,7 @@ pub fn fit_weights(
     ridge: f64,
 ) -> Result<Vec<Vector3<f64>>> {
     match method {
-        TrainMethod::Lwr => Ok(lwr(basis, x, fd)),
+        TrainMethod::Lwr => lwr(basis, x, fd),
         TrainMethod::Ls => least_squares(basis, x, fd, ridge),
     }
 }
@@ -150,29 +150,33 @@ pub fn fit_weights(
 /// `w_i = Σ_k Ψ_i(x_k) x_k F_d,k / Σ_k Ψ_i(x_k) x_k²`, 0 when the denominator is 0. Each kernel
 /// sums over the samples where it is not negligible (within 1e-16 of its largest activation;
 /// see [`Basis::sample_windows`]).
-fn lwr(basis: &Basis, x: &[f64], fd: &[Vector3<f64>]) -> Vec<Vector3<f64>> {
+fn lwr(basis: &Basis, x: &[f64], fd: &[Vector3<f64>]) -> Result<Vec<Vector3<f64>>> {
     // Kernels are independent: split them over the cores (deterministic, same sums as serial).
     let windows = basis.sample_windows(x);
-    windows
-        .par_iter()
-        .enumerate()
-        .map(|(i, &(lo, hi))| {
-            let (c, h) = (basis.centers[i], basis.widths[i]);
-            let mut num = Vector3::zeros();
-            let mut den = 0.0;
-            for (xk, fk) in x[lo..hi].iter().zip(&fd[lo..hi]) {
-                let d = xk - c;
-                let psi = (-h * d * d).exp();
-                num += fk * (psi * xk);
-                den += psi * xk * xk;
-            }
-            if den == 0.0 {
-                Vector3::zeros()
-            } else {
-                num / den
-            }
-        })
-        .collect()
+    let work = windows.iter().map(|(lo, hi)| hi - lo).sum();
+    crate::parallel::run(work, |stop| {
+        windows
+            .par_iter()
+            .enumerate()
+            .map(|(i, &(lo, hi))| {
+                crate::parallel::check(stop)?;
+                let (c, h) = (basis.centers[i], basis.widths[i]);
+                let mut num = Vector3::zeros();
+                let mut den = 0.0;
+                for (xk, fk) in x[lo..hi].iter().zip(&fd[lo..hi]) {
+                    let d = xk - c;
+                    let psi = (-h * d * d).exp();
+                    num += fk * (psi * xk);
+                    den += psi * xk * xk;
+                }
+                Ok(if den == 0.0 {
+                    Vector3::zeros()
+                } else {
+                    num / den
+                })
+            })
+            .collect()
+    })?
 }
 
 /// Iteration bound of the least-squares SVD.
@@ -192,7 +196,9 @@ fn least_squares(
     let mut a = DMatrix::<f64>::zeros(rows, n);
     let mut b = DMatrix::<f64>::zeros(rows, 3);
     let mut row = vec![0.0; n];
+    let mut ticker = crate::interrupt::Ticker::new();
     for k in 0..t {
+        ticker.tick(k)?;
         basis.normalized_row(x[k], &mut row);
         for i in 0..n {
             a[(k, i)] = row[i];

@@ -5,11 +5,11 @@ use numpy::{PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
 
 use crate::convert::{
-    exec_options, out1, out2, quat4, quat4_any, real, rotation, rows, slice1, to_py, vec3,
-    vec3_any, RotationArg, Shared,
+    exec_options, long_call, out1, out2, quat4, quat4_any, real, rotation, rows, slice1, to_py,
+    vec3, vec3_any, RotationArg, Shared,
 };
-use crate::orientation::{OrientationEngine, OrientationRunner};
-use crate::position::{config, PositionEngine, PositionRunner};
+use crate::orientation::OrientationEngine;
+use crate::position::{config, PositionEngine};
 
 type Traj<'py> = (
     Bound<'py, PyArray1<f64>>,
@@ -76,9 +76,9 @@ impl CartesianEngine {
         let yd = y_dot.as_ref().map(|a| rows(a, 3, "y_dot")).transpose()?;
         let ydd = y_ddot.as_ref().map(|a| rows(a, 3, "y_ddot")).transpose()?;
         let mut model = self.inner.get();
-        let warnings = py
-            .detach(|| model.fit(&t, &y, &q, yd.as_deref(), ydd.as_deref(), tau_demo))
-            .map_err(to_py)?;
+        let warnings = long_call(py, || {
+            model.fit(&t, &y, &q, yd.as_deref(), ydd.as_deref(), tau_demo)
+        })?;
         self.inner.set(model);
         Ok(warnings)
     }
@@ -128,9 +128,9 @@ impl CartesianEngine {
         let opts = exec_options(tau, &pos_rotation, integrator, initial_velocity, branch)?;
         let orot = rotation(&ori_rotation)?;
         let inner = self.inner.get();
-        let (p, o) = py
-            .detach(|| inner.rollout(&s, &g, a, b, dt, duration, &opts, &orot))
-            .map_err(to_py)?;
+        let (p, o) = long_call(py, || {
+            inner.rollout(&s, &g, a, b, dt, duration, &opts, &orot)
+        })?;
         Ok((
             out1(py, p.t),
             out2(py, p.pos, 3)?,
@@ -199,19 +199,34 @@ impl CartesianRunner {
             .map_err(to_py)
     }
 
-    /// The position part (a copy of its current state).
+    /// The position part: a live, read-only view of this runner's state.
     #[getter]
-    fn position(&self) -> PositionRunner {
-        PositionRunner {
-            inner: self.inner.position.clone(),
+    fn position(slf: &Bound<'_, Self>) -> CartesianPositionView {
+        CartesianPositionView {
+            runner: slf.clone().unbind(),
         }
     }
-    /// The orientation part (a copy of its current state).
+    /// The orientation part: a live, read-only view of this runner's state.
     #[getter]
-    fn orientation(&self) -> OrientationRunner {
-        OrientationRunner {
-            inner: self.inner.orientation.clone(),
+    fn orientation(slf: &Bound<'_, Self>) -> CartesianOrientationView {
+        CartesianOrientationView {
+            runner: slf.clone().unbind(),
         }
+    }
+    /// The position goal.
+    #[getter]
+    fn goal<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        crate::convert::vec_out(py, self.inner.position.goal())
+    }
+    /// The orientation goal in the sign used for the output (`Q_g'`), `w, x, y, z`.
+    #[getter]
+    fn q_goal<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, &self.inner.orientation.goal().to_array())
+    }
+    /// Temporal scaling τ (shared by both parts).
+    #[getter]
+    fn tau(&self) -> f64 {
+        self.inner.position.tau()
     }
     #[getter]
     fn pos<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
@@ -248,5 +263,157 @@ impl CartesianRunner {
     #[getter]
     fn t(&self) -> f64 {
         self.inner.position.time()
+    }
+}
+
+/// Refuses a state change through a part's view: the parts of a Cartesian runner share one
+/// phase and are stepped together.
+fn read_only(part: &str) -> PyErr {
+    crate::convert::bad(
+        part,
+        "this is a read-only view of a CartesianRunner's part; step(), step_into() and \
+         set_goal() belong to the CartesianRunner itself (both parts share one phase)"
+            .into(),
+    )
+}
+
+/// A live, read-only view of a Cartesian runner's position part: its properties always show the
+/// runner's current state.
+#[pyclass(module = "dmpkit._core", name = "CartesianPositionView", frozen)]
+pub struct CartesianPositionView {
+    runner: Py<CartesianRunner>,
+}
+
+impl CartesianPositionView {
+    fn read<R>(&self, py: Python<'_>, f: impl FnOnce(&dmpkit_core::PositionRunner) -> R) -> R {
+        f(&self.runner.borrow(py).inner.position)
+    }
+}
+
+#[pymethods]
+impl CartesianPositionView {
+    #[pyo3(signature = (*_args, **_kwargs))]
+    fn step(
+        &self,
+        _args: &Bound<'_, pyo3::types::PyTuple>,
+        _kwargs: Option<&Bound<'_, pyo3::types::PyDict>>,
+    ) -> PyResult<()> {
+        Err(read_only("position"))
+    }
+    #[pyo3(signature = (*_args, **_kwargs))]
+    fn step_into(
+        &self,
+        _args: &Bound<'_, pyo3::types::PyTuple>,
+        _kwargs: Option<&Bound<'_, pyo3::types::PyDict>>,
+    ) -> PyResult<()> {
+        Err(read_only("position"))
+    }
+    #[pyo3(signature = (*_args, **_kwargs))]
+    fn set_goal(
+        &self,
+        _args: &Bound<'_, pyo3::types::PyTuple>,
+        _kwargs: Option<&Bound<'_, pyo3::types::PyDict>>,
+    ) -> PyResult<()> {
+        Err(read_only("position"))
+    }
+    #[getter]
+    fn pos<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        crate::convert::vec_out(py, self.read(py, |r| r.pos()))
+    }
+    #[getter]
+    fn vel<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        crate::convert::vec_out(py, self.read(py, |r| r.vel()))
+    }
+    #[getter]
+    fn acc<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        crate::convert::vec_out(py, self.read(py, |r| r.acc()))
+    }
+    #[getter]
+    fn phase(&self, py: Python<'_>) -> f64 {
+        self.read(py, |r| r.phase())
+    }
+    #[getter]
+    fn t(&self, py: Python<'_>) -> f64 {
+        self.read(py, |r| r.time())
+    }
+    #[getter]
+    fn goal<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        crate::convert::vec_out(py, self.read(py, |r| r.goal()))
+    }
+    #[getter]
+    fn tau(&self, py: Python<'_>) -> f64 {
+        self.read(py, |r| r.tau())
+    }
+}
+
+/// A live, read-only view of a Cartesian runner's orientation part.
+#[pyclass(module = "dmpkit._core", name = "CartesianOrientationView", frozen)]
+pub struct CartesianOrientationView {
+    runner: Py<CartesianRunner>,
+}
+
+impl CartesianOrientationView {
+    fn read<R>(&self, py: Python<'_>, f: impl FnOnce(&dmpkit_core::OrientationRunner) -> R) -> R {
+        f(&self.runner.borrow(py).inner.orientation)
+    }
+}
+
+#[pymethods]
+impl CartesianOrientationView {
+    #[pyo3(signature = (*_args, **_kwargs))]
+    fn step(
+        &self,
+        _args: &Bound<'_, pyo3::types::PyTuple>,
+        _kwargs: Option<&Bound<'_, pyo3::types::PyDict>>,
+    ) -> PyResult<()> {
+        Err(read_only("orientation"))
+    }
+    #[pyo3(signature = (*_args, **_kwargs))]
+    fn step_into(
+        &self,
+        _args: &Bound<'_, pyo3::types::PyTuple>,
+        _kwargs: Option<&Bound<'_, pyo3::types::PyDict>>,
+    ) -> PyResult<()> {
+        Err(read_only("orientation"))
+    }
+    #[pyo3(signature = (*_args, **_kwargs))]
+    fn set_goal(
+        &self,
+        _args: &Bound<'_, pyo3::types::PyTuple>,
+        _kwargs: Option<&Bound<'_, pyo3::types::PyDict>>,
+    ) -> PyResult<()> {
+        Err(read_only("orientation"))
+    }
+    #[getter]
+    fn quat<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, &self.read(py, |r| r.sample().0.to_array()))
+    }
+    #[getter]
+    fn omega<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        crate::convert::vec_out(py, self.read(py, |r| r.sample().1))
+    }
+    #[getter]
+    fn omega_dot<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        crate::convert::vec_out(py, self.read(py, |r| r.sample().2))
+    }
+    #[getter]
+    fn error<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        crate::convert::vec_out(py, self.read(py, |r| r.error()))
+    }
+    #[getter]
+    fn phase(&self, py: Python<'_>) -> f64 {
+        self.read(py, |r| r.phase())
+    }
+    #[getter]
+    fn t(&self, py: Python<'_>) -> f64 {
+        self.read(py, |r| r.time())
+    }
+    #[getter]
+    fn goal<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, &self.read(py, |r| r.goal().to_array()))
+    }
+    #[getter]
+    fn tau(&self, py: Python<'_>) -> f64 {
+        self.read(py, |r| r.tau())
     }
 }

@@ -7,7 +7,9 @@ use numpy::{
     AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArray3, PyArrayLike1, PyReadonlyArray1,
     PyReadonlyArray2, PyReadwriteArray1,
 };
+use pyo3::exceptions::{PyKeyboardInterrupt, PyMemoryError};
 use pyo3::prelude::*;
+use std::sync::{Arc, Mutex, OnceLock};
 
 pyo3::import_exception!(dmpkit._errors, DMPError);
 
@@ -38,10 +40,73 @@ impl<T: Clone> Shared<T> {
     }
 }
 
-/// The one mapping of core errors to Python: every variant becomes `dmpkit.DMPError`
-/// (a `ValueError`) with the core's message.
+/// The one mapping of core errors to Python: every refusal becomes `dmpkit.DMPError` (a
+/// `ValueError`) with the core's message; an allocation the machine could not satisfy becomes
+/// `MemoryError`, and an interruption `KeyboardInterrupt` (normally the exception raised by the
+/// signal handler itself, see [`long_call`]).
 pub fn to_py(e: DmpError) -> PyErr {
-    DMPError::new_err(e.to_string())
+    match e {
+        DmpError::OutOfMemory { .. } => PyMemoryError::new_err(e.to_string()),
+        DmpError::Interrupted => PyKeyboardInterrupt::new_err(()),
+        e => DMPError::new_err(e.to_string()),
+    }
+}
+
+/// The Python thread id of the interpreter's main thread (where signal handlers run), read at
+/// module import.
+static MAIN_THREAD: OnceLock<std::os::raw::c_ulong> = OnceLock::new();
+
+/// Records the main thread's id (module initialisation).
+pub fn init_main_thread(py: Python<'_>) -> PyResult<()> {
+    let ident: std::os::raw::c_ulong = py
+        .import("threading")?
+        .call_method0("main_thread")?
+        .getattr("ident")?
+        .extract()?;
+    let _ = MAIN_THREAD.set(ident);
+    Ok(())
+}
+
+fn on_main_thread() -> bool {
+    // SAFETY: PyThread_get_thread_ident only reads the calling thread's id.
+    let me = unsafe { pyo3::ffi::PyThread_get_thread_ident() };
+    MAIN_THREAD.get() == Some(&me)
+}
+
+/// Runs a long core call (fit, rollout, batch) with the GIL released. On the main thread it
+/// stays interruptible: about every 50 ms the core briefly re-attaches and runs Python's
+/// pending signal handlers, so Ctrl-C stops the call and its `KeyboardInterrupt` (or whatever
+/// a custom handler raised) propagates; the model is left unchanged. Other threads never
+/// receive signals and are not polled.
+pub fn long_call<T: Send>(
+    py: Python<'_>,
+    f: impl FnOnce() -> Result<T, DmpError> + Send,
+) -> PyResult<T> {
+    if !on_main_thread() {
+        return py.detach(f).map_err(to_py);
+    }
+    let pending: Arc<Mutex<Option<PyErr>>> = Arc::new(Mutex::new(None));
+    let slot = Arc::clone(&pending);
+    let result = py.detach(move || {
+        let poll: dmpkit_core::interrupt::Poll = Box::new(move || {
+            Python::attach(|py| match py.check_signals() {
+                Ok(()) => false,
+                Err(e) => {
+                    *slot.lock().unwrap_or_else(|p| p.into_inner()) = Some(e);
+                    true
+                }
+            })
+        });
+        dmpkit_core::interrupt::with_poll(poll, f)
+    });
+    result.map_err(|e| match e {
+        DmpError::Interrupted => pending
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .take()
+            .unwrap_or_else(|| PyKeyboardInterrupt::new_err(())),
+        e => to_py(e),
+    })
 }
 
 /// A `DMPError` for a malformed argument detected at the boundary.
@@ -132,26 +197,72 @@ pub fn step_into<const N: usize>(
     run(dt, o).map_err(to_py)
 }
 
-/// A 3-vector from any array-like (list, tuple, array of any real dtype): for the runners,
-/// which users call directly.
-pub fn vec3_any(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vector3<f64>> {
+/// A real vector from any array-like the runners get from users (list, tuple, array of any
+/// real dtype), copied into `out`. An exact float64 ndarray is read directly (the control-loop
+/// path); anything else is converted by NumPy, but complex values (NumPy would drop the
+/// imaginary part with only a warning) and masked values (NumPy would drop the mask) are
+/// refused.
+fn real_vector_any(
+    obj: &Bound<'_, PyAny>,
+    name: &str,
+    what: &str,
+    out: &mut [f64],
+) -> PyResult<()> {
+    let py = obj.py();
+    // SAFETY: PyArray_CheckExact only compares the object's type pointer.
+    let exact = unsafe { numpy::npyffi::PyArray_CheckExact(py, obj.as_ptr()) } != 0;
+    if !exact {
+        let np = py.import("numpy")?;
+        if np.call_method1("iscomplexobj", (obj,))?.is_truthy()? {
+            return Err(bad(
+                name,
+                format!("complex values are not accepted; give {what}"),
+            ));
+        }
+        if np
+            .getattr("ma")?
+            .call_method1("is_masked", (obj,))?
+            .is_truthy()?
+        {
+            return Err(bad(
+                name,
+                "has masked values; fill or drop them before passing the array".into(),
+            ));
+        }
+    }
     let a = obj
         .extract::<PyArrayLike1<'_, f64, AllowTypeChange>>()
-        .map_err(|_| bad(name, "expected an array-like of 3 real numbers".into()))?;
-    vec3(&a, name)
+        .map_err(|_| bad(name, format!("expected an array-like of {what}")))?;
+    let v = a.as_array();
+    if v.len() != out.len() {
+        return Err(bad(
+            name,
+            format!(
+                "expected shape ({},) ({what}), got ({},)",
+                out.len(),
+                v.len()
+            ),
+        ));
+    }
+    for (o, x) in out.iter_mut().zip(v.iter()) {
+        *o = *x;
+    }
+    Ok(())
+}
+
+/// A 3-vector from any array-like (see [`real_vector_any`]): for the runners, which users call
+/// directly.
+pub fn vec3_any(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vector3<f64>> {
+    let mut v = [0.0; 3];
+    real_vector_any(obj, name, "3 real numbers", &mut v)?;
+    Ok(Vector3::from(v))
 }
 
 /// A quaternion `[w, x, y, z]` from any array-like.
 pub fn quat4_any(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<[f64; 4]> {
-    let a = obj
-        .extract::<PyArrayLike1<'_, f64, AllowTypeChange>>()
-        .map_err(|_| {
-            bad(
-                name,
-                "expected an array-like of 4 real numbers (w, x, y, z)".into(),
-            )
-        })?;
-    quat4(&a, name)
+    let mut v = [0.0; 4];
+    real_vector_any(obj, name, "4 real numbers (w, x, y, z)", &mut v)?;
+    Ok(v)
 }
 
 /// A `(T, D)` float64 array as rows; no copy when it is C-contiguous.
@@ -268,19 +379,16 @@ pub fn out2(py: Python<'_>, v: Vec<f64>, width: usize) -> PyResult<Bound<'_, PyA
         .map_err(|e| bad("output", e.to_string()))
 }
 
-/// Moves a flat buffer out as a `(batch, rows, width)` array (no copy).
+/// Moves a flat buffer out as a `(batch, rows, width)` array (no copy); `rows` is given so an
+/// empty batch keeps its sample axis, `(0, K + 1, width)`.
 pub fn out3(
     py: Python<'_>,
     v: Vec<f64>,
     batch: usize,
+    rows: usize,
     width: usize,
 ) -> PyResult<Bound<'_, PyArray3<f64>>> {
-    let n = if batch == 0 {
-        0
-    } else {
-        v.len() / (width * batch)
-    };
-    Array3::from_shape_vec((batch, n, width), v)
+    Array3::from_shape_vec((batch, rows, width), v)
         .map(|a| a.into_pyarray(py))
         .map_err(|e| bad("output", e.to_string()))
 }

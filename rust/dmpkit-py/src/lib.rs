@@ -62,16 +62,39 @@ fn model_from_json(py: Python<'_>, text: &str) -> PyResult<Py<PyAny>> {
     })
 }
 
+/// The bound on the bytes one call may allocate (see `dmpkit_core::memory`).
+#[pyfunction]
+fn get_memory_limit() -> u64 {
+    dmpkit_core::memory::memory_limit()
+}
+
+/// Sets the bound on the bytes one call may allocate; returns the previous one.
+#[pyfunction]
+fn set_memory_limit(nbytes: &Bound<'_, PyAny>) -> PyResult<u64> {
+    let n: u64 = nbytes.extract().map_err(|_| {
+        convert::bad(
+            "nbytes",
+            "must be an integer number of bytes in [1, 2**64 - 1]".into(),
+        )
+    })?;
+    dmpkit_core::memory::set_memory_limit(n).map_err(to_py)
+}
+
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    convert::init_main_thread(m.py())?;
     m.add_class::<position::PositionEngine>()?;
     m.add_class::<position::PositionRunner>()?;
     m.add_class::<orientation::OrientationEngine>()?;
     m.add_class::<orientation::OrientationRunner>()?;
     m.add_class::<cartesian::CartesianEngine>()?;
     m.add_class::<cartesian::CartesianRunner>()?;
+    m.add_class::<cartesian::CartesianPositionView>()?;
+    m.add_class::<cartesian::CartesianOrientationView>()?;
     m.add_function(wrap_pyfunction!(scaling_rotation, m)?)?;
     m.add_function(wrap_pyfunction!(model_from_json, m)?)?;
+    m.add_function(wrap_pyfunction!(get_memory_limit, m)?)?;
+    m.add_function(wrap_pyfunction!(set_memory_limit, m)?)?;
     m.add("FORMAT_VERSION", dmpkit_core::serde::FORMAT_VERSION)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("FORMULATIONS", Formulation::NAMES.to_vec())?;

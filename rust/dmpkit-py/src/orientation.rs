@@ -5,8 +5,8 @@ use numpy::{PyArray1, PyArray2, PyArray3, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
 
 use crate::convert::{
-    exec_options, out1, out2, out3, quat4, quat4_any, real, rows, rows_out, slice1, to_py, vec_out,
-    RotationArg, Shared,
+    exec_options, long_call, out1, out2, out3, quat4, quat4_any, real, rows, rows_out, slice1,
+    to_py, vec_out, RotationArg, Shared,
 };
 use crate::position::config;
 
@@ -83,7 +83,7 @@ impl OrientationEngine {
         let t = slice1(&t);
         let q = rows::<[f64; 4]>(&q, 4, "q")?;
         let mut model = self.inner.get();
-        let warnings = py.detach(|| model.fit(&t, &q, tau_demo)).map_err(to_py)?;
+        let warnings = long_call(py, || model.fit(&t, &q, tau_demo))?;
         self.inner.set(model);
         Ok(warnings)
     }
@@ -158,9 +158,7 @@ impl OrientationEngine {
         let (a, b) = (quat4(&q_start, "q_start")?, quat4(&q_goal, "q_goal")?);
         let opts = exec_options(tau, &rotation, integrator, initial_velocity, branch)?;
         let inner = self.inner.get();
-        let tr = py
-            .detach(|| inner.rollout(a, b, dt, duration, &opts))
-            .map_err(to_py)?;
+        let tr = long_call(py, || inner.rollout(a, b, dt, duration, &opts))?;
         Ok((
             out1(py, tr.t),
             out2(py, tr.quat, 4)?,
@@ -190,16 +188,15 @@ impl OrientationEngine {
         let opts = exec_options(tau, &rotation, integrator, initial_velocity, branch)?;
         let inner = self.inner.get();
         let n = a.len();
-        let tr = py
-            .detach(|| inner.rollout_batch(&a, &b, dt, duration, &opts))
-            .map_err(to_py)?;
+        let tr = long_call(py, || inner.rollout_batch(&a, &b, dt, duration, &opts))?;
+        let k = tr.t.len();
         Ok((
             out1(py, tr.t),
-            out3(py, tr.quat, n, 4)?,
-            out3(py, tr.omega, n, 3)?,
-            out3(py, tr.omega_dot, n, 3)?,
+            out3(py, tr.quat, n, k, 4)?,
+            out3(py, tr.omega, n, k, 3)?,
+            out3(py, tr.omega_dot, n, k, 3)?,
             out1(py, tr.phase),
-            out3(py, tr.error, n, 3)?,
+            out3(py, tr.error, n, k, 3)?,
         ))
     }
 

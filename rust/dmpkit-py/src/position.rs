@@ -6,8 +6,8 @@ use numpy::{PyArray1, PyArray2, PyArray3, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
 
 use crate::convert::{
-    bad, exec_options, out1, out2, out3, real, rows, rows_out, slice1, to_py, vec3, vec3_any,
-    vec_out, RotationArg, Shared,
+    bad, exec_options, long_call, out1, out2, out3, real, rows, rows_out, slice1, to_py, vec3,
+    vec3_any, vec_out, RotationArg, Shared,
 };
 
 /// Checked `DmpConfig` from the constructor's arguments (shared by the three engines).
@@ -122,9 +122,9 @@ impl PositionEngine {
             .map(|a| rows::<Vector3<f64>>(a, 3, "y_ddot"))
             .transpose()?;
         let mut model = self.inner.get();
-        let warnings = py
-            .detach(|| model.fit(&t, &y, yd.as_deref(), ydd.as_deref(), tau_demo))
-            .map_err(to_py)?;
+        let warnings = long_call(py, || {
+            model.fit(&t, &y, yd.as_deref(), ydd.as_deref(), tau_demo)
+        })?;
         self.inner.set(model);
         Ok(warnings)
     }
@@ -194,9 +194,7 @@ impl PositionEngine {
         let (s, g) = (vec3(&start, "start")?, vec3(&goal, "goal")?);
         let opts = exec_options(tau, &rotation, integrator, initial_velocity, "demo")?;
         let inner = self.inner.get();
-        let tr = py
-            .detach(|| inner.rollout(&s, &g, dt, duration, &opts))
-            .map_err(to_py)?;
+        let tr = long_call(py, || inner.rollout(&s, &g, dt, duration, &opts))?;
         Ok((
             out1(py, tr.t),
             out2(py, tr.pos, 3)?,
@@ -224,14 +222,13 @@ impl PositionEngine {
         let opts = exec_options(tau, &rotation, integrator, initial_velocity, "demo")?;
         let inner = self.inner.get();
         let b = s.len();
-        let tr = py
-            .detach(|| inner.rollout_batch(&s, &g, dt, duration, &opts))
-            .map_err(to_py)?;
+        let tr = long_call(py, || inner.rollout_batch(&s, &g, dt, duration, &opts))?;
+        let k = tr.t.len();
         Ok((
             out1(py, tr.t),
-            out3(py, tr.pos, b, 3)?,
-            out3(py, tr.vel, b, 3)?,
-            out3(py, tr.acc, b, 3)?,
+            out3(py, tr.pos, b, k, 3)?,
+            out3(py, tr.vel, b, k, 3)?,
+            out3(py, tr.acc, b, k, 3)?,
             out1(py, tr.phase),
         ))
     }

@@ -1,0 +1,77 @@
+"""The memory bound of one call.
+
+Every call whose result or work arrays grow with its arguments (a rollout's length, a batch's
+size, a least-squares fit's kernels, a CLIK run's steps) first compares the bytes it will need
+with a process-wide limit, 2 GiB by default, and refuses with a :class:`~dmpkit.DMPError` that
+names the sizes and what to do (a larger ``dt``, chunks of a batch, fewer kernels) instead of
+letting the allocation take the machine's memory or abort the interpreter. Within the limit, an
+allocation the machine cannot satisfy raises :class:`MemoryError`. Both backends share the limit,
+which lives in the compiled core.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import numbers
+from collections.abc import Iterator
+
+from . import _core
+from ._errors import DMPError
+
+__all__ = ["get_memory_limit", "set_memory_limit", "memory_limit", "check_bytes"]
+
+
+def get_memory_limit() -> int:
+    """The current limit, in bytes (default ``2**31``, 2 GiB)."""
+    return int(_core.get_memory_limit())
+
+
+def set_memory_limit(nbytes: int) -> int:
+    """Set the limit for every later call in this process; returns the previous limit.
+
+    Parameters
+    ----------
+    nbytes : int
+        Bytes one call may allocate, ``1 <= nbytes < 2**64``.
+
+    Raises
+    ------
+    DMPError
+        ``nbytes`` is not a positive integer.
+    """
+    if isinstance(nbytes, bool) or not isinstance(nbytes, numbers.Integral):
+        raise DMPError(f"nbytes must be a positive integer number of bytes, got {nbytes!r:.80}")
+    if not 1 <= int(nbytes) < 2**64:
+        raise DMPError(f"nbytes must be in [1, 2**64 - 1], got {int(nbytes):.3e}")
+    return int(_core.set_memory_limit(int(nbytes)))
+
+
+@contextlib.contextmanager
+def memory_limit(nbytes: int) -> Iterator[None]:
+    """Use another limit inside a ``with`` block (restored on exit, also on error)."""
+    previous = set_memory_limit(nbytes)
+    try:
+        yield
+    finally:
+        set_memory_limit(previous)
+
+
+def check_bytes(nbytes: float, what: str, hint: str) -> None:
+    """Refuse a call that needs ``nbytes`` when they exceed the limit.
+
+    ``what`` names the call and its sizes (``"a rollout of 50000001 samples"``), ``hint`` says
+    what to do instead; the message has the same form as the compiled core's.
+    """
+    limit = get_memory_limit()
+    if nbytes > limit:
+        raise DMPError(
+            f"{what} needs {_show_bytes(nbytes)} of memory, more than the limit of "
+            f"{_show_bytes(limit)}; {hint} (or raise the limit with dmpkit.set_memory_limit)"
+        )
+
+
+def _show_bytes(b: float) -> str:
+    for scale, unit in ((1e12, "TB"), (1e9, "GB"), (1e6, "MB"), (1e3, "kB")):
+        if b >= scale:
+            return f"{b / scale:.2f} {unit} ({int(b)} bytes)"
+    return f"{int(b)} bytes"
