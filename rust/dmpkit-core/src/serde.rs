@@ -221,7 +221,7 @@ fn trained(cfg: &DmpConfig, p: &PartDoc, what: &str) -> Result<Trained> {
     let off = |a: &[f64], b: &[f64]| {
         a.iter()
             .zip(b)
-            .position(|(x, y)| !((x - y).abs() <= STORED_KERNEL_RTOL * y.abs()))
+            .position(|(x, y)| (x - y).abs() > STORED_KERNEL_RTOL * y.abs())
     };
     if let Some(i) = off(&p.centers, &expected.centers) {
         return Err(corrupt(format!(
@@ -250,7 +250,7 @@ fn trained(cfg: &DmpConfig, p: &PartDoc, what: &str) -> Result<Trained> {
     }
     if let Some(n) = p.plane_normal {
         let len = Vector3::from(n).norm();
-        if !((len - 1.0).abs() <= 1e-9) {
+        if (len - 1.0).abs() > 1e-9 {
             return Err(corrupt(format!(
                 "{what}.plane_normal must be a unit vector, its norm is {}",
                 show(len)
