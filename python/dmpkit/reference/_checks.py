@@ -34,6 +34,7 @@ __all__ = [
     "fit_memory",
     "output_memory",
     "positive",
+    "scaled_norm",
     "times",
     "stable_step",
     "time_grid_size",
@@ -142,7 +143,12 @@ def stable_step(alpha_z: float, beta_z: float, integrator: str, dt: float, tau: 
 
     if amplification(dt / tau) <= 1.0 + 1e-12:  # the marginal |R| = 1 does not grow
         return
+    # no step with |h mu| > 3 is stable for Euler or RK4: search below 4/rho (rho the largest
+    # |mu|), so a huge dt still finds the boundary in 60 halvings
+    rho = float(np.max(np.abs(np.roots([1.0, alpha_z, alpha_z * beta_z]))))
     lo, hi = 0.0, dt / tau
+    if np.isfinite(4.0 / rho) and 0 < 4.0 / rho < hi:
+        hi = 4.0 / rho
     for _ in range(60):
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if amplification(mid) <= 1.0 + 1e-12 else (lo, mid)
@@ -159,6 +165,14 @@ def stable_step(alpha_z: float, beta_z: float, integrator: str, dt: float, tau: 
         f"dt: dt = {dt!r} s is too large for {setting}: the {integrator} integration would "
         f"diverge; use dt <= {largest:.4e} s (or {other})"
     )
+
+
+def scaled_norm(v: np.ndarray) -> float:
+    """``||v||`` without overflow or underflow: scaled by the largest component first."""
+    m = float(np.max(np.abs(v)))
+    if m > 0 and np.isfinite(m):
+        return m * float(np.linalg.norm(v / m))
+    return float(np.linalg.norm(v))
 
 
 def times(t: np.ndarray) -> None:
@@ -227,12 +241,23 @@ OVERFLOW_IN_STEP = (
 )
 
 
-def finite_state(rhs, y, z, x) -> None:
-    """Refuse a runner step whose new state (or its acceleration) is not finite."""
+OVERFLOW_AT_START = (
+    "the motion overflows the range of floating-point numbers at its start: the start, goal or "
+    "tau are too large for this model; check their units"
+)
+OVERFLOW_AT_GOAL = (
+    "this goal makes the motion overflow the range of floating-point numbers; the goal is "
+    "unchanged: check its units"
+)
+
+
+def finite_state(rhs, y, z, x, message: str = OVERFLOW_IN_STEP) -> None:
+    """Refuse a runner state (start, step, goal change) that, or whose acceleration, is not
+    finite."""
     with np.errstate(all="ignore"):
         ok = np.all(np.isfinite(y)) and np.all(np.isfinite(z)) and np.all(np.isfinite(rhs(y, z, x)))
     if not (ok and np.isfinite(x)):
-        raise DMPError(OVERFLOW_IN_STEP)
+        raise DMPError(message)
 
 
 def finite_output(arrays, dt: float) -> None:

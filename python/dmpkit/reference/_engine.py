@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import numbers
 
 import numpy as np
@@ -43,6 +44,12 @@ class EngineBase:
         self._n_kernels = int(n_kernels)
         self._alpha_z = _checks.positive("alpha_z", alpha_z)
         self._beta_z = _checks.positive("beta_z", beta_z)
+        if not (math.isfinite(self._alpha_z * self._beta_z) and math.isfinite(self._alpha_z**2)):
+            # the integration multiplies the gains; their products must be numbers too
+            raise DMPError(
+                "alpha_z, beta_z must be small enough that alpha_z * beta_z and alpha_z**2 are "
+                f"finite, got {self._alpha_z!r} and {self._beta_z!r}"
+            )
         self._alpha_x = _checks.positive("alpha_x", alpha_x)
         self._formulation = _checks.formulation(formulation)
         self._train = _checks.train_method(train)

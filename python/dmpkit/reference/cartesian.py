@@ -238,3 +238,51 @@ class CartesianRunner:
     @property
     def t(self) -> float:
         return self._pos.t
+
+    @property
+    def goal(self) -> np.ndarray:
+        """The position goal, shape (3,)."""
+        return self._pos.goal
+
+    @property
+    def q_goal(self) -> np.ndarray:
+        """The orientation goal ``Q_g'``, shape (4,)."""
+        return self._ori.goal
+
+    @property
+    def tau(self) -> float:
+        return self._pos.tau
+
+    @property
+    def position(self) -> _PartView:
+        """A live, read-only view of the position part."""
+        return _PartView(self._pos, "position", ("pos", "vel", "acc", "phase", "t", "goal", "tau"))
+
+    @property
+    def orientation(self) -> _PartView:
+        """A live, read-only view of the orientation part."""
+        names = ("quat", "omega", "omega_dot", "error", "phase", "t", "goal", "tau")
+        return _PartView(self._ori, "orientation", names)
+
+
+class _PartView:
+    """Read-only view of one part of a :class:`CartesianRunner`: its properties show the part's
+    current state; stepping or changing the goal through it is refused (the parts share one
+    phase and are stepped together)."""
+
+    def __init__(self, part, name: str, fields: tuple):
+        self._part, self._name, self._fields = part, name, fields
+
+    def __getattr__(self, attr):
+        if attr in self._fields:
+            return getattr(self._part, attr)
+        if attr in ("step", "step_into", "set_goal"):
+            return self._refuse
+        raise AttributeError(attr)
+
+    def _refuse(self, *args, **kwargs):
+        raise DMPError(
+            f"{self._name}: this is a read-only view of a CartesianRunner's part; step(), "
+            "step_into() and set_goal() belong to the CartesianRunner itself (both parts share "
+            "one phase)"
+        )

@@ -82,7 +82,7 @@ class _OrientationLaw:
         self.q0 = _checks.as_quaternion("q_start", q_start)
         self.qg = _checks.as_quaternion("q_goal", q_goal)
         e0d = fit.initial_error  # e_Q,0,d
-        norm_d = float(np.linalg.norm(e0d))
+        norm_d = _checks.scaled_norm(e0d)
         self.sigma = goal_sign(self.qg, self.q0, norm_d, branch)
         self.qg_prime = self.sigma * self.qg  # Q_g' = σ Q_g
         self.e0 = 2.0 * quat_log(quat_mul(self.qg_prime, quat_conj(self.q0)))  # e_Q,0
@@ -92,7 +92,7 @@ class _OrientationLaw:
         elif self.formulation == "bio":
             self.z0_map = np.eye(3)
         elif self.formulation == "global":
-            norm = float(np.linalg.norm(self.e0))
+            norm = _checks.scaled_norm(self.e0)
             if norm <= GLOBAL_REFUSE_REL * norm_d:
                 raise DMPError(
                     "formulation='global' cannot execute with q_goal == q_start: ||e_Q,0|| = "
@@ -343,6 +343,7 @@ class OrientationRunner:
         self._z = self._law.initial_z(initial_velocity)
         self._x = 1.0
         self._t = 0.0
+        _checks.finite_state(self._law.rhs, self._e, self._z, 1.0, _checks.OVERFLOW_AT_START)
 
     def _check_stable(self, dt: float) -> None:
         if dt != getattr(self, "_stable_dt", None):  # checked once per step size
@@ -383,6 +384,7 @@ class OrientationRunner:
         qg_prime = sigma * law.qg
         e = 2.0 * quat_log(sigma * p)
         z = -self._tau * (jl_inv(-e) @ omega_now)
+        _checks.finite_state(law.rhs, e, z, self._x, _checks.OVERFLOW_AT_GOAL)
         return law, qg_prime, e, z
 
     def _apply_goal(self, prepared) -> None:
@@ -426,3 +428,13 @@ class OrientationRunner:
     @property
     def t(self) -> float:
         return self._t
+
+    @property
+    def goal(self) -> np.ndarray:
+        """The goal in the sign used for the output, ``Q_g'``, shape (4,), ``w, x, y, z``."""
+        return self._qg_prime.copy()
+
+    @property
+    def tau(self) -> float:
+        """Temporal scaling ``τ``."""
+        return self._tau

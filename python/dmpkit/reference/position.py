@@ -58,8 +58,8 @@ class _PositionLaw:
             self.z0_map = np.eye(3)
         elif self.formulation == "global":
             delta = self.g - self.y0
-            norm = float(np.linalg.norm(delta))
-            norm_d = float(np.linalg.norm(delta_d))
+            norm = _checks.scaled_norm(delta)
+            norm_d = _checks.scaled_norm(delta_d)
             if norm <= GLOBAL_REFUSE_REL * norm_d:
                 raise DMPError(
                     "formulation='global' cannot execute with goal == start: ||goal - start|| = "
@@ -297,6 +297,7 @@ class PositionRunner:
         self._z = self._law.initial_z(initial_velocity)
         self._x = 1.0
         self._t = 0.0
+        _checks.finite_state(self._law.rhs, self._y, self._z, 1.0, _checks.OVERFLOW_AT_START)
 
     def _check_stable(self, dt: float) -> None:
         if dt != getattr(self, "_stable_dt", None):  # checked once per step size
@@ -334,7 +335,9 @@ class PositionRunner:
 
     def _prepare_goal(self, goal):
         """The law for a new goal, computed without changing the runner."""
-        return _PositionLaw(self._engine, self._fit, self._law.y0, goal, self._rotation)
+        law = _PositionLaw(self._engine, self._fit, self._law.y0, goal, self._rotation)
+        _checks.finite_state(law.rhs, self._y, self._z, self._x, _checks.OVERFLOW_AT_GOAL)
+        return law
 
     def _apply_goal(self, law) -> None:
         self._law = law
@@ -361,3 +364,13 @@ class PositionRunner:
     @property
     def t(self) -> float:
         return self._t
+
+    @property
+    def goal(self) -> np.ndarray:
+        """The current goal ``g``, shape (3,)."""
+        return self._law.g.copy()
+
+    @property
+    def tau(self) -> float:
+        """Temporal scaling ``τ``."""
+        return self._tau

@@ -252,15 +252,12 @@ impl Basis {
                     best = p - 1;
                 }
                 let cut = self.exponent(i, x[best]) + negligible_exponent();
-                let mut lo = best;
-                while lo > 0 && self.exponent(i, x[lo - 1]) <= cut {
-                    lo -= 1;
-                }
-                let mut hi = best;
-                while hi + 1 < t && self.exponent(i, x[hi + 1]) <= cut {
-                    hi += 1;
-                }
-                (lo, hi + 1)
+                // The exponent grows monotonically away from `best` on either side (x is
+                // monotonic), so each end of the window is a binary search: O(log T) per kernel
+                // instead of a walk over a wide kernel's samples.
+                let lo = x[..best].partition_point(|&v| self.exponent(i, v) > cut);
+                let hi = best + 1 + x[best + 1..].partition_point(|&v| self.exponent(i, v) <= cut);
+                (lo, hi)
             })
             .collect()
     }

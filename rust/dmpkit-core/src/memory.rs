@@ -53,13 +53,28 @@ pub fn check(bytes: u128, what: impl FnOnce() -> String, hint: &str) -> Result<(
 }
 
 /// `n` zeros, or [`DmpError::OutOfMemory`] when the allocator refuses.
+///
+/// Allocated zeroed by the allocator (`calloc`), as `vec![0.0; n]` is: large buffers then come
+/// as fresh zero pages instead of being written twice (writing the zeros first made a 1.4 GB
+/// batch 2 s slower).
 pub fn zeros(n: usize) -> Result<Vec<f64>> {
-    let mut v: Vec<f64> = Vec::new();
-    v.try_reserve_exact(n).map_err(|_| DmpError::OutOfMemory {
+    let oom = || DmpError::OutOfMemory {
         bytes: f64_bytes(n as u128),
-    })?;
-    v.resize(n, 0.0);
-    Ok(v)
+    };
+    if n == 0 {
+        return Ok(Vec::new());
+    }
+    let layout = std::alloc::Layout::array::<f64>(n).map_err(|_| oom())?;
+    // SAFETY: `layout` has a non-zero size (n > 0). A non-null pointer from `alloc_zeroed` of
+    // the global allocator with the layout of `n` f64 is exactly what `Vec::from_raw_parts`
+    // needs for length and capacity `n`, and all-zero bytes are valid f64 values (0.0).
+    unsafe {
+        let p = std::alloc::alloc_zeroed(layout) as *mut f64;
+        if p.is_null() {
+            return Err(oom());
+        }
+        Ok(Vec::from_raw_parts(p, n, n))
+    }
 }
 
 /// A vector with room for `n` items, or [`DmpError::OutOfMemory`].

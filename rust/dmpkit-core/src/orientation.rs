@@ -212,7 +212,9 @@ impl OrientationDmp {
         let qg = Quat::checked_unit(qg, "q_goal")?;
         let (goal, e0) = fit.exec_frame(q0, qg, opts.branch);
         let law = fit.law(&e0, &opts.rotation)?;
-        let s0 = fit.sys.initial_state(&law, e0, opts.initial_velocity);
+        let s0 = fit
+            .sys
+            .checked_initial_state(&law, e0, opts.initial_velocity)?;
         Ok((q0, goal, law, s0))
     }
 
@@ -434,11 +436,16 @@ impl OrientationRunner {
         let p = qg * q.conj();
         let (goal, p) = if p.w >= 0.0 { (qg, p) } else { (-qg, -p) };
         let e = quat_log(p) * 2.0;
+        let mut state = self.state;
+        state.y = e;
+        state.z = jl_inv(-e) * omega * -self.tau;
+        self.fit.sys.refresh(&law, &mut state);
+        if !state.is_finite() {
+            return Err(crate::system::overflow_at_goal());
+        }
         self.law = law;
         self.goal = goal;
-        self.state.y = e;
-        self.state.z = jl_inv(-e) * omega * -self.tau;
-        self.fit.sys.refresh(&self.law, &mut self.state);
+        self.state = state;
         Ok(())
     }
 

@@ -314,7 +314,9 @@ impl PositionDmp {
         let tau = opts.tau.unwrap_or(fit.sys.tau_demo);
         check_positive("tau", tau)?;
         let law = fit.law(start, goal, &opts.rotation)?;
-        let state = fit.sys.initial_state(&law, *start, opts.initial_velocity);
+        let state = fit
+            .sys
+            .checked_initial_state(&law, *start, opts.initial_velocity)?;
         Ok(PositionRunner {
             fit: Arc::clone(fit),
             law,
@@ -377,9 +379,15 @@ impl PositionRunner {
     /// goal; position and velocity stay continuous. On error nothing changes.
     pub fn set_goal(&mut self, goal: &Vector3<f64>) -> Result<()> {
         check_point(goal, "goal")?;
-        self.law = self.fit.law(&self.start, goal, &self.rotation)?;
+        let law = self.fit.law(&self.start, goal, &self.rotation)?;
+        let mut state = self.state;
+        self.fit.sys.refresh(&law, &mut state);
+        if !state.is_finite() {
+            return Err(crate::system::overflow_at_goal());
+        }
+        self.law = law;
         self.goal = *goal;
-        self.fit.sys.refresh(&self.law, &mut self.state);
+        self.state = state;
         Ok(())
     }
 

@@ -6,7 +6,7 @@ use crate::constants::{
     CUSTOM_DIRECTION_TOL, CUSTOM_ORTHONORMAL_TOL, FREE_PARALLEL_TOL, PLANAR_PROJECTION_TOL,
     PLANAR_TURN_TOL, WORKBENCH_FALLBACK_TOL, WORKBENCH_IDENTITY_TOL,
 };
-use crate::error::{DmpError, Result};
+use crate::error::{show, DmpError, Result};
 use crate::so3::rodrigues;
 
 /// How `R_g` is chosen among the rotations with `R_g n_d = n`.
@@ -27,28 +27,53 @@ pub enum RotationSpec {
     Custom(Matrix3<f64>),
 }
 
+/// `‖v‖` without overflow or underflow for finite `v`: scaled by the largest component first,
+/// so directions and normals of any length (1e-300 or 1e300) are usable.
+pub fn scaled_norm(v: &Vector3<f64>) -> f64 {
+    let m = v.amax();
+    if m > 0.0 && m.is_finite() {
+        m * (v / m).norm()
+    } else {
+        v.norm()
+    }
+}
+
+/// `v/‖v‖` computed scale-free (see [`scaled_norm`]); `None` for zero or non-finite `v`.
+pub fn unit(v: &Vector3<f64>) -> Option<Vector3<f64>> {
+    let m = v.amax();
+    if !(m > 0.0 && v.iter().all(|c| c.is_finite())) {
+        return None;
+    }
+    let w = v / m;
+    Some(w / w.norm())
+}
+
 fn check_vector(v: &Vector3<f64>, name: &'static str) -> Result<()> {
-    if v.iter().all(|c| c.is_finite()) && v.norm() > 0.0 {
+    if unit(v).is_some() {
         Ok(())
     } else {
         Err(DmpError::InvalidRotation(format!(
             "{name} must be a finite, non-zero 3-vector, got [{}, {}, {}]",
-            v.x, v.y, v.z
+            show(v.x),
+            show(v.y),
+            show(v.z)
         )))
     }
 }
 
 /// `v/‖v‖` for a finite, non-zero direction (callers inside the crate pass unit vectors already;
-/// this guards direct callers).
+/// this guards direct callers, whose arguments are the start-to-goal directions).
 fn unit_direction(v: &Vector3<f64>, name: &'static str) -> Result<Vector3<f64>> {
-    if v.iter().all(|c| c.is_finite()) && v.norm() > 0.0 {
-        Ok(v / v.norm())
+    if let Some(u) = unit(v) {
+        Ok(u)
     } else {
         Err(DmpError::InvalidInput {
             name,
             reason: format!(
                 "a direction must be finite and non-zero, got [{}, {}, {}]",
-                v.x, v.y, v.z
+                show(v.x),
+                show(v.y),
+                show(v.z)
             ),
         })
     }
@@ -126,7 +151,11 @@ pub fn scaling_rotation(
             let b = Matrix3::from_columns(&[*n_d, pd, n_d.cross(&pd)]);
             Ok(a * b.transpose())
         }
-        RotationSpec::Workbench { normal } => Ok(workbench_rotation(n_d, n, &normal.normalize())),
+        RotationSpec::Workbench { normal } => {
+            // validated above: finite and non-zero
+            let pw = unit(normal).unwrap_or_else(Vector3::z);
+            Ok(workbench_rotation(n_d, n, &pw))
+        }
         RotationSpec::Custom(r) => {
             let ortho = (r.transpose() * r - Matrix3::identity()).amax();
             let det = r.determinant();
@@ -156,13 +185,17 @@ fn project_normal(
     name: &str,
     which: &str,
 ) -> Result<Vector3<f64>> {
-    let proj = p - n * n.dot(p);
-    if proj.norm() <= PLANAR_PROJECTION_TOL * p.norm() {
+    // scale-free: the relative test below does not depend on the normal's length
+    let u = unit(p).unwrap_or_else(Vector3::z);
+    let proj = u - n * n.dot(&u);
+    if proj.norm() <= PLANAR_PROJECTION_TOL {
         return Err(DmpError::InvalidRotation(format!(
             "the {which} plane normal {name} = [{}, {}, {}] is parallel to the {which}'s \
              start-goal direction, so the plane through that direction is undefined; give a \
              normal perpendicular to the line from start to goal",
-            p.x, p.y, p.z
+            show(p.x),
+            show(p.y),
+            show(p.z)
         )));
     }
     Ok(proj / proj.norm())

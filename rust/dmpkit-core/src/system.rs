@@ -237,6 +237,8 @@ pub fn fit_system(
     let duration = t[n - 1] - t[0];
     let tau_d = tau_demo.unwrap_or(duration);
     positive("tau_demo", tau_d)?;
+    // each phase below is one pass over the samples: check for an interruption between them
+    let mut ticker = crate::interrupt::Ticker::new();
     let extent = y.iter().map(|p| (p - y[0]).norm()).fold(0.0, f64::max);
     let warnings = check_encodable(cfg.formulation, &frame.map, extent, frame.what)?;
 
@@ -244,10 +246,12 @@ pub fn fit_system(
         Some(v) => v.to_vec(),
         None => gradient(y, t),
     };
+    ticker.tick(0)?;
     let ydd = match y_ddot {
         Some(v) => v.to_vec(),
         None => gradient(&yd, t),
     };
+    ticker.tick(0)?;
     let Gains { alpha_z, beta_z } = cfg.gains;
     let x: Vec<f64> = t
         .iter()
@@ -260,7 +264,9 @@ pub fn fit_system(
                 + (y[k] - frame.goal) * (alpha_z * beta_z)
         })
         .collect();
+    ticker.tick(0)?;
     let fd = targets(cfg.formulation, &f, &x, &frame.map, alpha_z * beta_z);
+    ticker.tick(0)?;
     let basis = Basis::new(
         cfg.n_kernels,
         cfg.alpha_x,
@@ -290,6 +296,7 @@ pub fn fit_system(
              derivatives overflow (check its units and time stamps)"
         )));
     }
+    ticker.tick(0)?;
     let plane_normal = crate::rotation::demo_plane_normal(y);
     Ok((
         Trained {
@@ -357,7 +364,8 @@ impl Trained {
                 z0_map: Matrix3::identity(),
             },
             Formulation::Global => {
-                let (nd, n) = (demo.norm(), new.norm());
+                let scaled = crate::rotation::scaled_norm;
+                let (nd, n) = (scaled(&demo), scaled(&new));
                 check_global_execution(n, nd, what)?;
                 let r = crate::rotation::scaling_rotation(
                     &(demo / nd),
@@ -397,6 +405,26 @@ impl Trained {
             f,
             r: law.rhs(self.gains, &y0, &z, &f, 1.0),
             hint,
+        }
+    }
+
+    /// [`Trained::initial_state`] for a runner: refused when it is not finite (a start, goal
+    /// or τ so large that the motion leaves the floating-point range at once).
+    pub fn checked_initial_state(
+        &self,
+        law: &Law,
+        y0: Vector3<f64>,
+        rule: InitialVelocity,
+    ) -> Result<State> {
+        let s = self.initial_state(law, y0, rule);
+        if s.is_finite() {
+            Ok(s)
+        } else {
+            Err(DmpError::NotFinite(
+                "the motion overflows the range of floating-point numbers at its start: the \
+                 start, goal or tau are too large for this model; check their units"
+                    .into(),
+            ))
         }
     }
 
@@ -525,6 +553,16 @@ impl State {
     }
 }
 
+/// A goal change whose new law would make the state leave the floating-point range.
+#[cold]
+pub fn overflow_at_goal() -> DmpError {
+    DmpError::NotFinite(
+        "this goal makes the motion overflow the range of floating-point numbers; the goal is \
+         unchanged: check its units"
+            .into(),
+    )
+}
+
 #[cold]
 fn overflow_in_step() -> DmpError {
     DmpError::NotFinite(
@@ -613,8 +651,22 @@ pub fn check_stable(gains: Gains, integrator: Integrator, dt: f64, tau: f64) -> 
     if amplification(gains, integrator, dt / tau) <= 1.0 + 1e-12 {
         return Ok(());
     }
-    // the largest stable step, by bisection on h (only on this error path)
-    let (mut lo, mut hi) = (0.0, dt / tau);
+    // the largest stable step, by bisection on h (only on this error path). No step with
+    // |hμ| > 3 is stable for Euler or RK4 (RK4's region reaches |z| ≈ 2.83), so the search starts
+    // below 4/ρ, ρ the largest |μ|: a huge dt (1e308) still finds the boundary in 60 halvings.
+    let (a, b) = (gains.alpha_z, gains.beta_z);
+    let disc = a * a - 4.0 * a * b;
+    let rho = if disc >= 0.0 {
+        0.5 * (a + disc.sqrt())
+    } else {
+        (a * b).sqrt()
+    };
+    let bound = 4.0 / rho;
+    let mut hi = dt / tau;
+    if bound.is_finite() && bound > 0.0 && bound < hi {
+        hi = bound;
+    }
+    let mut lo = 0.0;
     for _ in 0..60 {
         let mid = 0.5 * (lo + hi);
         if amplification(gains, integrator, mid) <= 1.0 + 1e-12 {
@@ -762,4 +814,58 @@ pub fn check_fit_memory(cfg: &DmpConfig, samples: usize, parts: usize) -> Result
         },
         hint,
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_step_that_overflows_keeps_the_state() {
+        let cfg = DmpConfig::new(
+            5,
+            40.0,
+            10.0,
+            4.61,
+            Formulation::Global,
+            TrainMethod::Lwr,
+            0.0,
+            1.0,
+        )
+        .unwrap();
+        let t: Vec<f64> = (0..50).map(|k| k as f64 * 0.02).collect();
+        let y: Vec<Vector3<f64>> = t.iter().map(|&s| Vector3::new(s, s * s, -s)).collect();
+        let frame = DemoFrame {
+            goal: y[49],
+            map: TargetMap {
+                scale: y[49] - y[0],
+                offset: y[49] - y[0],
+                delta: y[49] - y[0],
+            },
+            what: "position",
+        };
+        let (sys, _) = fit_system(&cfg, &t, &y, None, None, None, &frame).unwrap();
+        let law = sys
+            .law(
+                y[49],
+                y[49] - y[0],
+                y[49] - y[0],
+                -1.0,
+                &crate::rotation::RotationSpec::Free,
+                "position",
+            )
+            .unwrap();
+        let mut s = sys.initial_state(&law, y[0], InitialVelocity::Zero);
+        s.y.x = f64::MAX;
+        s.z.x = f64::MAX;
+        let before = s;
+        let e = sys.step_checked(&law, Integrator::Euler, &mut s, 0.01, 1.0);
+        assert!(matches!(e, Err(DmpError::NotFinite(_))));
+        assert_eq!(s, before);
+        assert_eq!(check_median_of(&[3.0, 1.0, 2.0, 10.0]), 2.5);
+    }
+
+    fn check_median_of(v: &[f64]) -> f64 {
+        median(&mut v.to_vec())
+    }
 }

@@ -211,7 +211,8 @@ fn real_vector_any(
     let py = obj.py();
     // SAFETY: PyArray_CheckExact only compares the object's type pointer.
     let exact = unsafe { numpy::npyffi::PyArray_CheckExact(py, obj.as_ptr()) } != 0;
-    if !exact {
+    let plain = exact && obj.cast::<numpy::PyArray1<f64>>().is_ok();
+    if !plain {
         let np = py.import("numpy")?;
         if np.call_method1("iscomplexobj", (obj,))?.is_truthy()? {
             return Err(bad(
