@@ -3,15 +3,20 @@ and raise :class:`~dmpkit.DMPError` naming the argument, what was wrong and what
 
 from __future__ import annotations
 
+import math
 import numbers
+import reprlib
+from fractions import Fraction
 from typing import Any
 
 import numpy as np
 
-from ._constants import MAX_KERNELS, QUAT_MIN_NORM
+from ._constants import DEFAULT_MEMORY_LIMIT, MAX_KERNELS, MIN_STEP_REL, QUAT_MIN_NORM
 from ._errors import DMPError
 
 __all__ = [
+    "SHOW_MAX_CHARS",
+    "as_array",
     "as_vector",
     "as_rows",
     "as_times",
@@ -22,17 +27,193 @@ __all__ = [
     "option",
     "kernel_count",
     "optional_positive",
+    "integer",
+    "show",
+    "memory_limit",
+    "check_allocation",
 ]
 
 
-def _array(x: Any, name: str) -> np.ndarray:
-    if np.iscomplexobj(x):
-        raise DMPError(f"{name}: complex values are not accepted; give real numbers")
+#: Longest echo of a user value in an error message (characters of its repr): a message must stay
+#: readable, and echoing a 200 MB string or a 10**1000 integer would build a huge message.
+SHOW_MAX_CHARS = 80
+
+# Seconds per base unit of numpy's datetime64 / timedelta64, as exact fractions (numpy's own
+# conversion would round through float or overflow int64 at nanoseconds).
+_TIME_UNIT_SECONDS = {
+    "W": Fraction(604800),
+    "D": Fraction(86400),
+    "h": Fraction(3600),
+    "m": Fraction(60),
+    "s": Fraction(1),
+    "ms": Fraction(1, 10**3),
+    "us": Fraction(1, 10**6),
+    "ns": Fraction(1, 10**9),
+    "ps": Fraction(1, 10**12),
+    "fs": Fraction(1, 10**15),
+    "as": Fraction(1, 10**18),
+}
+
+
+class _ShortRepr(reprlib.Repr):
+    """``reprlib`` with an int formatter that never converts a huge int to decimal (that is
+    quadratic, and refused beyond ``sys.get_int_max_str_digits()``)."""
+
+    def repr_int(self, x: int, level: int) -> str:
+        return _int_text(x)
+
+
+_SHORT = _ShortRepr()
+_SHORT.maxstring = _SHORT.maxother = _SHORT.maxlong = SHOW_MAX_CHARS
+
+
+def _int_text(x: int) -> str:
+    # 256 bits is at most 78 decimal digits: short enough to print exactly.
+    if x.bit_length() <= 256:
+        return int.__repr__(x)
+    exponent = math.log10(abs(x))  # accurate to ~1e-16 relative; never builds the digits
+    whole = math.floor(exponent)
+    sign = "-" if x < 0 else ""
+    return f"{sign}{10 ** (exponent - whole):.3f}e+{whole} (an int of about {whole + 1} digits)"
+
+
+def show(value: Any) -> str:
+    """The ``repr`` of a user value for an error message, cut to about ``SHOW_MAX_CHARS``.
+
+    Parameters
+    ----------
+    value : object
+        Anything the caller passed.
+
+    Returns
+    -------
+    str
+        ``repr(value)`` when it is short; otherwise its first ``SHOW_MAX_CHARS`` characters,
+        ``...`` and the original length. Huge integers are described by their size, strings and
+        containers are cut before their ``repr`` is built, so the cost does not grow with the
+        value.
+    """
+    if isinstance(value, (str, bytes, bytearray)):
+        if len(value) <= SHOW_MAX_CHARS:
+            return repr(value)
+        unit = "characters" if isinstance(value, str) else "bytes"
+        return (
+            f"{repr(value[:SHOW_MAX_CHARS])}... (a {type(value).__name__} of {len(value)} {unit})"
+        )
+    if isinstance(value, int) and not isinstance(value, bool):
+        return _int_text(int(value))
     try:
+        text = _SHORT.repr(value)
+    except Exception:  # a user object whose __repr__ fails must not hide the real error
+        return f"<{type(value).__name__} object>"
+    if len(text) <= SHOW_MAX_CHARS:
+        return text
+    size = ""
+    try:
+        size = f"a {type(value).__name__} of length {len(value)}"
+    except Exception:  # no len(): note the length of the repr instead
+        size = f"{len(text)} characters"
+    return f"{text[:SHOW_MAX_CHARS]}... ({size})"
+
+
+def memory_limit() -> int:
+    """The bound (bytes) on what one call may allocate for its result or work arrays.
+
+    Returns
+    -------
+    int
+        ``dmpkit._core.get_memory_limit()`` when the compiled module provides it (it is
+        adjustable there), else ``DEFAULT_MEMORY_LIMIT``.
+    """
+    try:
+        from . import _core
+    except ImportError:  # a NumPy-only checkout: the documented default
+        return int(DEFAULT_MEMORY_LIMIT)
+    get = getattr(_core, "get_memory_limit", None)
+    return int(get()) if callable(get) else int(DEFAULT_MEMORY_LIMIT)
+
+
+def check_allocation(n_bytes: int, name: str, what: str) -> None:
+    """Refuse a request whose arrays would take more than :func:`memory_limit` bytes.
+
+    Parameters
+    ----------
+    n_bytes : int
+        Bytes the call would allocate (a Python int: no overflow).
+    name : str
+        The argument that sets the size, for the message.
+    what : str
+        What would be allocated, e.g. ``"(steps + 1) samples of 8 * 52 bytes"``.
+    """
+    limit = memory_limit()
+    if n_bytes > limit:
+        raise DMPError(
+            f"{name}: the result would need {float(n_bytes):.3e} bytes ({what}), more than the "
+            f"memory limit of {limit} bytes per call; ask for fewer samples (a runner can be "
+            "stepped for as long as needed without storing every sample)"
+        )
+
+
+def _unmasked(x: Any, name: str) -> Any:
+    """The data of a ``numpy.ma.MaskedArray`` without a masked element (else an error)."""
+    if not isinstance(x, np.ma.MaskedArray):
+        return x
+    mask = np.ma.getmaskarray(x)
+    if mask.any():
+        first = tuple(int(i) for i in np.argwhere(mask)[0])
+        where = first[0] if len(first) == 1 else first
+        raise DMPError(
+            f"{name}: a masked array with masked elements (first at index {where}); fill or drop "
+            "masked samples (e.g. x.filled(value), or index with ~x.mask) before passing it"
+        )
+    return np.ma.getdata(x)
+
+
+def as_array(x: Any, name: str) -> np.ndarray:
+    """``x`` as a float64 array: real numbers only, masked arrays only without masked elements.
+
+    Parameters
+    ----------
+    x : array_like
+    name : str
+        The argument's name, for the message.
+
+    Returns
+    -------
+    ndarray
+        float64; a view of ``x`` when it already is one.
+
+    Raises
+    ------
+    DMPError
+        Complex values, masked elements, ragged nesting, values too large for a float64, or
+        anything else numpy cannot convert.
+    """
+    x = _unmasked(x, name)
+    try:
+        # before the float conversion: casting complex to float drops the imaginary part with a
+        # ComplexWarning, which would accept a wrong value
+        if np.iscomplexobj(x):
+            raise DMPError(f"{name}: complex values are not accepted; give real numbers")
         a = np.asarray(x, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise DMPError(f"{name}: cannot be converted to a float64 array ({exc})") from None
+    except DMPError:
+        raise
+    except (TypeError, ValueError, OverflowError) as exc:
+        raise DMPError(
+            f"{name}: cannot be converted to a float64 array ({_cut(str(exc))}); give a "
+            "rectangular array of real numbers"
+        ) from None
     return a
+
+
+_array = as_array
+
+
+def _cut(text: str) -> str:
+    # numpy's conversion messages may quote the offending element
+    if len(text) <= 2 * SHOW_MAX_CHARS:
+        return text
+    return f"{text[: 2 * SHOW_MAX_CHARS]}..."
 
 
 def _finite(a: np.ndarray, name: str) -> None:
@@ -61,9 +242,65 @@ def as_rows(x: Any, name: str, width: int = 3, n: int | None = None) -> np.ndarr
     return np.ascontiguousarray(a)
 
 
+def _datetime_seconds(a: np.ndarray, name: str) -> np.ndarray:
+    """Seconds since the first stamp of a datetime64 / timedelta64 array, computed exactly in
+    the array's integer unit before the one conversion to float."""
+    if a.ndim == 1 and a.size and np.any(np.isnat(a)):
+        k = int(np.argmax(np.isnat(a)))
+        raise DMPError(
+            f"{name}: contains NaT (a missing time stamp) at index {k}; drop that sample or "
+            "fill it before fitting"
+        )
+    if a.ndim != 1 or a.size == 0:
+        return a.view(np.int64).astype(np.float64)  # the shape checks of as_times report it
+    unit, count = np.datetime_data(a.dtype)
+    if a.dtype.kind == "M" and unit in ("Y", "M"):
+        # calendar years and months differ in length; as dates they convert to days exactly
+        a = a.astype("M8[D]")
+        unit, count = "D", 1
+    if unit not in _TIME_UNIT_SECONDS:
+        raise DMPError(
+            f"{name}: a {a.dtype} array has no fixed length in seconds (unit {unit!r}); convert "
+            "it to a fixed unit first, e.g. t.astype('timedelta64[ns]')"
+        )
+    ticks = a.view(np.int64)
+    rel = ticks - ticks[0]
+    # int64 wraps silently; a wrapped difference has the wrong sign
+    if np.any((rel < 0) != (ticks < ticks[0])):
+        raise DMPError(f"{name}: the time stamps span more than numpy's int64 range")
+    factor = count * _TIME_UNIT_SECONDS[unit]
+    if factor.denominator == 1:
+        return rel.astype(np.float64) * float(factor.numerator)
+    if factor.numerator == 1:
+        # 10**k is exact in float64 for k <= 22: one correctly rounded division per stamp
+        return rel.astype(np.float64) / float(factor.denominator)
+    return rel.astype(np.float64) * float(factor.numerator) / float(factor.denominator)
+
+
 def as_times(t: Any, name: str = "t") -> np.ndarray:
-    """Demonstration time stamps: ``(T,)``, ``T >= 3``, finite, strictly increasing."""
-    a = _array(t, name)
+    """Demonstration time stamps: ``(T,)``, ``T >= 3``, finite, strictly increasing, and no step
+    shorter than ``MIN_STEP_REL`` times the median step.
+
+    ``numpy.datetime64`` and ``numpy.timedelta64`` arrays (e.g. a pandas index's
+    ``.to_numpy()``) are converted to float seconds relative to their first stamp; the DMP
+    depends only on ``t - t[0]``, so nothing is lost.
+    """
+    t = _unmasked(t, name)
+    if not isinstance(t, np.ndarray):
+        try:
+            t = np.asarray(t)  # a list of numpy datetimes becomes a datetime64 array
+        except (TypeError, ValueError, OverflowError):
+            pass  # as_array reports it
+    if isinstance(t, np.ndarray) and t.dtype.kind in "mM":
+        a = _datetime_seconds(t, name)
+    else:
+        try:
+            a = _array(t, name)
+        except DMPError as exc:
+            raise DMPError(
+                f"{exc}; time stamps are float seconds, or a numpy datetime64 / timedelta64 "
+                "array (for pandas, index.to_numpy())"
+            ) from None
     if a.ndim != 1:
         raise DMPError(f"{name}: expected shape (T,), got {a.shape}")
     if a.shape[0] < 3:
@@ -78,6 +315,17 @@ def as_times(t: Any, name: str = "t") -> np.ndarray:
         raise DMPError(
             f"{name}: time stamps must be strictly increasing, but {name}[{k + 1}] = {a[k + 1]} "
             f"<= {name}[{k}] = {a[k]}"
+        )
+    med = float(np.median(d))
+    short = d < MIN_STEP_REL * med
+    if np.any(short):
+        k = int(np.argmax(short))
+        raise DMPError(
+            f"{name}: the step from {name}[{k}] = {float(a[k])!r} to {name}[{k + 1}] = "
+            f"{float(a[k + 1])!r} is {float(d[k])!r} s, below {MIN_STEP_REL:g} times the median "
+            f"step {med!r} s: the "
+            "numerical derivatives over it would amplify the position noise by the inverse "
+            f"ratio; drop the duplicate sample {name}[{k + 1}] or resample the demonstration"
         )
     return np.ascontiguousarray(a)
 
@@ -111,15 +359,18 @@ def as_quats(x: Any, name: str, n: int | None = None) -> np.ndarray:
 
 def _real(v: Any, name: str) -> float:
     if isinstance(v, bool) or not isinstance(v, numbers.Real):
-        raise DMPError(f"{name}: expected a real number, got {type(v).__name__} {v!r}")
-    return float(v)
+        raise DMPError(f"{name}: expected a real number, got {type(v).__name__} {show(v)}")
+    try:
+        return float(v)
+    except OverflowError:  # an int beyond float64's range: report it as the non-finite value it is
+        return math.inf if v > 0 else -math.inf
 
 
 def positive(v: Any, name: str) -> float:
     """A finite real number > 0."""
     f = _real(v, name)
     if not (np.isfinite(f) and f > 0):
-        raise DMPError(f"{name} must be a finite number > 0, got {v!r}")
+        raise DMPError(f"{name} must be a finite number > 0, got {show(v)}")
     return f
 
 
@@ -132,7 +383,7 @@ def non_negative(v: Any, name: str) -> float:
     """A finite real number >= 0."""
     f = _real(v, name)
     if not (np.isfinite(f) and f >= 0):
-        raise DMPError(f"{name} must be a finite number >= 0, got {v!r}")
+        raise DMPError(f"{name} must be a finite number >= 0, got {show(v)}")
     return f
 
 
@@ -140,12 +391,26 @@ def option(v: Any, name: str, allowed: tuple[str, ...]) -> str:
     """One of the ``allowed`` spellings."""
     if not isinstance(v, str) or v not in allowed:
         choices = ", ".join(repr(a) for a in allowed)
-        raise DMPError(f"{name} must be one of {choices}, got {v!r}")
+        raise DMPError(f"{name} must be one of {choices}, got {show(v)}")
     return v
+
+
+def integer(v: Any, name: str, low: int, high: int) -> int:
+    """An integer (not a bool) in ``[low, high]``.
+
+    Parameters
+    ----------
+    v : object
+    name : str
+        The argument's name, for the message.
+    low, high : int
+        Inclusive bounds.
+    """
+    if isinstance(v, bool) or not isinstance(v, numbers.Integral) or not low <= int(v) <= high:
+        raise DMPError(f"{name} must be an integer in [{low}, {high}], got {show(v)}")
+    return int(v)
 
 
 def kernel_count(v: Any) -> int:
     """``n_kernels``: an integer >= 2."""
-    if isinstance(v, bool) or not isinstance(v, numbers.Integral) or not 2 <= int(v) <= MAX_KERNELS:
-        raise DMPError(f"n_kernels must be an integer in [2, {MAX_KERNELS}], got {v!r}")
-    return int(v)
+    return integer(v, "n_kernels", 2, MAX_KERNELS)

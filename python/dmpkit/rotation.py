@@ -13,7 +13,7 @@ from typing import Any, Optional, Union
 import numpy as np
 
 from ._errors import DMPError
-from ._validate import as_vector
+from ._validate import as_array, as_vector, show
 
 __all__ = ["Workbench", "Planar", "scaling_rotation", "RotationLike"]
 
@@ -57,45 +57,70 @@ class Planar:
 RotationLike = Union[str, Workbench, Planar, np.ndarray]
 
 
+def _direction(x: Any, name: str) -> np.ndarray:
+    """A finite (3,) direction divided by its largest |component|.
+
+    The engines normalise directions themselves; dividing by the largest component first (exact
+    for a power of two, one rounding otherwise) keeps their norm from overflowing for a normal
+    of length 1e300 or underflowing to 0 for one of length 1e-300, so ``R_g`` does not depend
+    on the length of the normal. A zero vector is passed on unchanged for the engine to refuse.
+    """
+    a = as_vector(x, name)
+    scale = float(np.max(np.abs(a)))
+    return a / scale if scale > 0.0 else a
+
+
 def rotation_arg(rotation: Any, name: str = "rotation") -> RotationArg:
     """Converts a user rotation spec to the engines' tuple form."""
     if isinstance(rotation, str):
         if rotation != "free":
             raise DMPError(
-                f"{name}: unknown rotation {rotation!r}; use 'free', dmpkit.Workbench(normal), "
-                "dmpkit.Planar(exec_normal, demo_normal=None) or a (3, 3) rotation matrix"
+                f"{name}: unknown rotation {show(rotation)}; use 'free', "
+                "dmpkit.Workbench(normal), dmpkit.Planar(exec_normal, demo_normal=None) or a "
+                "(3, 3) rotation matrix"
             )
         return ("free", None, None, None)
     if isinstance(rotation, Workbench):
-        return ("workbench", as_vector(rotation.normal, f"{name}.normal"), None, None)
+        return ("workbench", _direction(rotation.normal, f"{name}.normal"), None, None)
     if isinstance(rotation, Planar):
         demo = (
             None
             if rotation.demo_normal is None
-            else as_vector(rotation.demo_normal, f"{name}.demo_normal")
+            else _direction(rotation.demo_normal, f"{name}.demo_normal")
         )
-        return ("planar", as_vector(rotation.exec_normal, f"{name}.exec_normal"), demo, None)
+        return ("planar", _direction(rotation.exec_normal, f"{name}.exec_normal"), demo, None)
     m = None
     if not isinstance(rotation, (tuple, dict)):
         try:
-            m = np.asarray(rotation, dtype=np.float64)
-        except (TypeError, ValueError):
-            m = None
+            complex_ = bool(np.iscomplexobj(rotation))
+        except (TypeError, ValueError, OverflowError):
+            complex_ = False
+        if complex_ or isinstance(rotation, np.ma.MaskedArray):
+            # refused with the specific reason (complex values, masked elements); a masked
+            # array without masked elements is its data
+            m = as_array(rotation, name)
+        else:
+            try:
+                m = np.asarray(rotation, dtype=np.float64)
+            except (TypeError, ValueError, OverflowError):
+                m = None  # not numeric: the list of accepted specs below says what is
     if m is not None and m.shape == (3, 3):
         if not np.all(np.isfinite(m)):
             raise DMPError(f"{name}: a custom R_g must be finite")
         return ("custom", None, None, np.ascontiguousarray(m))
     raise DMPError(
-        f"{name}: expected 'free', Workbench, Planar or a (3, 3) matrix, got {rotation!r}"
+        f"{name}: expected 'free', Workbench, Planar or a (3, 3) matrix, got {show(rotation)}"
     )
 
 
 def _unit(v: Any, name: str) -> np.ndarray:
     a = as_vector(v, name)
-    n = float(np.linalg.norm(a))
-    if n == 0.0:
+    scale = float(np.max(np.abs(a)))
+    if scale == 0.0:
         raise DMPError(f"{name}: a direction must be non-zero")
-    return a / n
+    # scaled first: the norm of a 1e300 or 1e-300 vector neither overflows nor underflows
+    a = a / scale
+    return a / float(np.linalg.norm(a))
 
 
 def scaling_rotation(

@@ -22,6 +22,10 @@ from dmpkit._constants import (
     TRAIN_METHODS,
 )
 from dmpkit._errors import DMPError
+from dmpkit._validate import show
+
+#: Every eigenvalue ``μ`` with ``|hμ|`` beyond this is outside the Euler and RK4 stability regions.
+STABILITY_RADIUS = 4.0
 
 __all__ = [
     "as_array",
@@ -37,8 +41,11 @@ __all__ = [
 def positive(name: str, value, allow_zero: bool = False) -> float:
     """Return ``value`` as a float after checking it is finite and > 0 (>= 0 with allow_zero)."""
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise DMPError(f"{name} must be a real number, got {value!r}")
-    v = float(value)
+        raise DMPError(f"{name} must be a real number, got {show(value)}")
+    try:
+        v = float(value)
+    except OverflowError:  # an int beyond float64's range
+        raise DMPError(f"{name} must be finite, got {show(value)}") from None
     if not math.isfinite(v):
         raise DMPError(f"{name} must be finite, got {v!r}")
     if allow_zero:
@@ -52,7 +59,7 @@ def positive(name: str, value, allow_zero: bool = False) -> float:
 def choice(name: str, value, allowed: tuple) -> str:
     """Check that ``value`` is one of ``allowed``."""
     if not isinstance(value, str) or value not in allowed:
-        raise DMPError(f"{name} must be one of {allowed}, got {value!r}")
+        raise DMPError(f"{name} must be one of {allowed}, got {show(value)}")
     return value
 
 
@@ -133,7 +140,11 @@ def stable_step(alpha_z: float, beta_z: float, integrator: str, dt: float, tau: 
 
     if amplification(dt / tau) <= 1.0 + 1e-12:  # the marginal |R| = 1 does not grow
         return
-    lo, hi = 0.0, dt / tau
+    # Both stability regions lie inside |hμ| < 4 (Euler: the disc |1 + z| <= 1; RK4 reaches
+    # |z| ~ 2.8), so the bisection starts at most there: from a huge dt the 60 halvings would
+    # not reach the boundary and would report 0 as the largest stable step.
+    mu_max = float(np.max(np.abs(np.roots([1.0, alpha_z, alpha_z * beta_z]))))
+    lo, hi = 0.0, min(dt / tau, STABILITY_RADIUS / mu_max)
     for _ in range(60):
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if amplification(mid) <= 1.0 + 1e-12 else (lo, mid)

@@ -7,6 +7,7 @@ import numbers
 import numpy as np
 
 from dmpkit._errors import DMPError
+from dmpkit._validate import show
 
 from . import _checks
 
@@ -39,7 +40,7 @@ class EngineBase:
             or not isinstance(n_kernels, numbers.Integral)
             or int(n_kernels) < 2
         ):
-            raise DMPError(f"n_kernels must be an integer >= 2, got {n_kernels!r}")
+            raise DMPError(f"n_kernels must be an integer >= 2, got {show(n_kernels)}")
         self._n_kernels = int(n_kernels)
         self._alpha_z = _checks.positive("alpha_z", alpha_z)
         self._beta_z = _checks.positive("beta_z", beta_z)

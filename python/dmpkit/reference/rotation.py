@@ -19,6 +19,7 @@ from dmpkit._constants import (
     WORKBENCH_IDENTITY_TOL,
 )
 from dmpkit._errors import DMPError
+from dmpkit._validate import show
 
 from ._checks import as_array
 from .so3 import rodrigues
@@ -51,9 +52,20 @@ def _free(n_d: np.ndarray, n: np.ndarray) -> np.ndarray:
     return rodrigues(k, theta)
 
 
+def _scaled(v: np.ndarray) -> np.ndarray:
+    """``v`` divided by its largest |component| (``v`` itself when zero).
+
+    A plane normal's length carries no meaning; scaling it to a largest component of 1 before
+    any norm keeps a normal of length 1e300 from overflowing and one of length 1e-300 from
+    underflowing, so R_g is the same for every length.
+    """
+    s = float(np.max(np.abs(v)))
+    return v / s if s > 0.0 else v
+
+
 def _unit_plane_normal(p, axis: np.ndarray, name: str) -> np.ndarray:
     """Project ``p`` onto the plane orthogonal to the unit ``axis`` and normalise (SPEC 5)."""
-    p = np.asarray(p, dtype=np.float64)
+    p = _scaled(np.asarray(p, dtype=np.float64))
     proj = p - axis * float(axis @ p)
     pn = float(np.linalg.norm(proj))
     if pn <= PLANAR_PROJECTION_TOL * float(np.linalg.norm(p)):
@@ -76,7 +88,7 @@ def _planar(n_d, n, exec_normal, demo_normal) -> np.ndarray:
 
 def _workbench(n_d, n, p_w) -> np.ndarray:
     """SPEC 5 `workbench` (eqs. 22–23)."""
-    p_w = np.asarray(p_w, dtype=np.float64)
+    p_w = _scaled(np.asarray(p_w, dtype=np.float64))
     pw_norm = float(np.linalg.norm(p_w))
     if pw_norm == 0.0:
         raise DMPError("rotation='workbench': the workbench normal must be non-zero")
@@ -176,7 +188,7 @@ def scaling_rotation(n_d, n, rotation, demo_plane_normal=None) -> np.ndarray:
         return _workbench(n_d, n, as_array("the workbench normal", v1, (3,)))
     if kind == "custom":
         return _custom(n_d, n, m)
-    raise DMPError(f"rotation kind must be one of {ROTATION_KINDS}, got {kind!r}")
+    raise DMPError(f"rotation kind must be one of {ROTATION_KINDS}, got {show(kind)}")
 
 
 def demo_plane_normal(y) -> np.ndarray | None:
