@@ -8,6 +8,7 @@ machine."""
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 import textwrap
@@ -30,6 +31,9 @@ DT_500HZ = 0.002
 #: Relative agreement of R_g for a unit normal and the same normal scaled by 1e±300: the scaled
 #: normal is divided by its largest component first, which rounds at most once per component.
 SCALE_FREE_RTOL = 4 * np.finfo(float).eps
+#: An error message echoing a user value stays readable: the value's echo is cut to
+#: SHOW_MAX_CHARS, the rest of the message is a sentence or two.
+MAX_MESSAGE_CHARS = 600
 
 
 def run_child(code: str, *, memory_bound: bool = False) -> str:
@@ -394,3 +398,329 @@ def test_a_huge_runner_step_suggests_the_largest_stable_step(backend, dt):
     suggested = float(str(info.value).split("use dt <= ")[1].split(" ")[0])
     assert suggested == pytest.approx(4 * m.tau_demo / m.params["alpha_z"], rel=1e-3)
     m.start(Y0, G).step(suggested)
+
+
+# ==============================================================================================
+# huge and odd Python values: DMPError, never OverflowError / TypeError / IndexError / ValueError
+
+
+def _robot():
+    from dmpkit.robots import KukaLWR4
+
+    return KukaLWR4()
+
+
+def _clik_setup():
+    """A short CartesianDMP execution on the LWR 4+ and the IK of its start pose."""
+    from dmpkit import clik
+
+    t = np.linspace(0.0, 1.0, 201)
+    s = 10 * t**3 - 15 * t**4 + 6 * t**5
+    y = np.array([0.5, -0.1, 0.4]) + s[:, None] * np.array([0.0, 0.2, 0.0])
+    th = 0.4 * s
+    q = np.stack([0 * th, -np.sin(th / 2), np.cos(th / 2), 0 * th], axis=1)
+    dmp = dmpkit.CartesianDMP(n_kernels=20).fit(t, y, q)
+    ctraj = dmp.rollout(y[0], [0.5, 0.2, 0.3], q[0], q[-1], dt=0.01)
+    robot = _robot()
+    q0 = clik.initial_configuration(robot, ctraj)
+    return dmp, ctraj, robot, q0, y, q
+
+
+_CLIK: dict = {}
+
+
+def clik_setup():
+    if not _CLIK:
+        _CLIK["v"] = _clik_setup()
+    return _CLIK["v"]
+
+
+HUGE = 10**400
+HUGE_CASES = [
+    ("n_kernels", r"^n_kernels must be an integer", lambda b: P(b, n_kernels=HUGE)),
+    ("n_kernels-10**5000", r"^n_kernels must be", lambda b: P(b, n_kernels=10**5000)),
+    ("n_kernels-negative", r"^n_kernels must be", lambda b: P(b, n_kernels=-HUGE)),
+    ("alpha_z", r"^alpha_z must be a finite number > 0", lambda b: P(b, alpha_z=HUGE)),
+    ("beta_z", r"^beta_z must be", lambda b: O(b, beta_z=HUGE)),
+    ("alpha_x", r"^alpha_x must be", lambda b: C(b, alpha_x=HUGE)),
+    ("kernel_width", r"^kernel_width must be", lambda b: P(b, kernel_width=HUGE)),
+    ("ridge", r"^ridge must be a finite number >= 0", lambda b: P(b, ridge=HUGE)),
+    (
+        "dt",
+        r"^dt must be a finite number > 0",
+        lambda b: fitted("position", b).rollout(Y0, G, HUGE),
+    ),
+    ("dt-negative", r"^dt must be", lambda b: fitted("position", b).rollout(Y0, G, -HUGE)),
+    ("tau", r"^tau must be", lambda b: fitted("orientation", b).rollout(Q0, QG, tau=HUGE)),
+    (
+        "duration",
+        r"^duration must be",
+        lambda b: fitted("cartesian", b).rollout(Y0, G, Q0, QG, duration=HUGE),
+    ),
+    ("batch-dt", r"^dt must be", lambda b: fitted("position", b).rollout_batch([Y0], [G], HUGE)),
+    ("runner-tau", r"^tau must be", lambda b: fitted("position", b).start(Y0, G, tau=HUGE)),
+    ("fit-tau", r"^tau must be", lambda b: P(b).fit(T, Y, tau=HUGE)),
+    (
+        "start",
+        r"^start: cannot be converted",
+        lambda b: fitted("position", b).rollout([HUGE, 0, 0], G),
+    ),
+    (
+        "y-ragged",
+        r"^y: cannot be converted",
+        lambda b: P(b).fit(T[:2].tolist() + [2.0], [[0, 0, 0], [1, 1]] + [[2, 2, 2]]),
+    ),
+    ("t-ragged", r"^t: cannot be converted", lambda b: P(b).fit([[0.0], [1.0, 2.0], [3.0]], Y[:3])),
+    ("t-huge", r"^t: cannot be converted", lambda b: P(b).fit([0, 1, HUGE], Y[:3])),
+    (
+        "workbench-normal",
+        r"^rotation\.normal: cannot be converted",
+        lambda b: fitted("position", b).rollout(Y0, G, rotation=dmpkit.Workbench([HUGE, 0, 1])),
+    ),
+    (
+        "custom-matrix",
+        r"^rotation: expected 'free', Workbench, Planar or a \(3, 3\) matrix",
+        lambda b: fitted("position", b).rollout(
+            Y0, G, rotation=[[HUGE, 0, 0], [0, 1, 0], [0, 0, 1]]
+        ),
+    ),
+    (
+        "scaling_rotation",
+        r"^demo_dir: cannot be converted",
+        lambda b: dmpkit.scaling_rotation([HUGE, 0, 0], [0, 1, 0], backend=b),
+    ),
+    (
+        "runner-set_goal",
+        r"^goal",
+        lambda b: fitted("position", b).start(Y0, G).set_goal([HUGE, 0, 0]),
+    ),
+    ("runner-step", r"^dt", lambda b: fitted("position", b).start(Y0, G).step(HUGE)),
+    (
+        "to_scalar_last",
+        r"^q: cannot be converted",
+        lambda b: dmpkit.to_scalar_last([HUGE, 0, 0, 1]),
+    ),
+    (
+        "to_scalar_first-ragged",
+        r"^q: cannot be converted",
+        lambda b: dmpkit.to_scalar_first([[1, 0, 0, 0], [1]]),
+    ),
+    (
+        "metrics-plane_deviation",
+        r"^normal: cannot be converted",
+        lambda b: dmpkit.metrics.plane_deviation(Y, Y0, [HUGE, 0, 1]),
+    ),
+    (
+        "metrics-global_scaling",
+        r"^new_dir: cannot be converted",
+        lambda b: dmpkit.metrics.global_scaling([1, 0, 0], [0, HUGE, 0]),
+    ),
+    (
+        "metrics-axis_angle-ragged",
+        r"^rotation_matrix: cannot be converted",
+        lambda b: dmpkit.metrics.axis_angle([[1, 0, 0], [0, 1], [0, 0, 1]]),
+    ),
+    (
+        "metrics-axis_angle-nan",
+        r"^rotation_matrix: contains NaN",
+        lambda b: dmpkit.metrics.axis_angle(np.full((3, 3), np.nan)),
+    ),
+    (
+        "metrics-angular_velocity",
+        r"^t: cannot be converted",
+        lambda b: dmpkit.metrics.angular_velocity([0, 1, HUGE], Q[:3]),
+    ),
+]
+for _name in ("kp", "ko", "damping", "pos_tol", "ori_tol", "dt"):
+    HUGE_CASES.append(
+        (
+            f"track-{_name}",
+            rf"^{_name} must be a finite number",
+            lambda b, n=_name: dmpkit.clik.track(
+                clik_setup()[2], clik_setup()[3], clik_setup()[1], **{n: HUGE}
+            ),
+        )
+    )
+HUGE_CASES += [
+    (
+        "track-steps-float",
+        r"^steps must be an integer >= 1",
+        lambda b: dmpkit.clik.track(
+            clik_setup()[2], clik_setup()[3], clik_setup()[0].start(Y0, G, Q0, QG), steps=1e30
+        ),
+    ),
+    (
+        "track-duration",
+        r"^duration must be a finite number",
+        lambda b: dmpkit.clik.track(
+            clik_setup()[2], clik_setup()[3], clik_setup()[0].start(Y0, G, Q0, QG), duration=HUGE
+        ),
+    ),
+    (
+        "track-duration-over-dt",
+        r"^duration: .* more control steps than can be counted",
+        lambda b: dmpkit.clik.track(
+            clik_setup()[2],
+            clik_setup()[3],
+            clik_setup()[0].start(Y0, G, Q0, QG),
+            duration=1e300,
+            dt=1e-300,
+        ),
+    ),
+    (
+        "track-q0",
+        r"^q0: cannot be converted",
+        lambda b: dmpkit.clik.track(clik_setup()[2], [HUGE] * 7, clik_setup()[1]),
+    ),
+    (
+        "track-workbench-normal",
+        r"^workbench normal: cannot be converted",
+        lambda b: dmpkit.clik.track(
+            clik_setup()[2], clik_setup()[3], clik_setup()[1], workbench=((0, 0, 0), (0, 0, HUGE))
+        ),
+    ),
+    (
+        "damped_pinv",
+        r"^jacobian: cannot be converted",
+        lambda b: dmpkit.clik.damped_pinv([[HUGE, 0], [0, 1]]),
+    ),
+]
+for _name, _value, _regex in (
+    ("tol", HUGE, r"^tol must be a finite number > 0"),
+    ("margin", HUGE, r"^margin must be a finite number >= 0"),
+    ("max_iter", HUGE, r"^max_iter must be an integer in \[1, "),
+    ("max_iter", 2.5, r"^max_iter must be an integer"),
+    ("restarts", HUGE, r"^restarts must be an integer in \[0, "),
+    ("restarts", -1, r"^restarts must be an integer"),
+    ("seed", -1, r"^seed must be an integer >= 0"),
+    ("seed", "a", r"^seed must be an integer >= 0"),
+):
+    HUGE_CASES.append(
+        (
+            f"initial_configuration-{_name}={_value!r:.20}",
+            _regex,
+            lambda b, n=_name, x=_value: dmpkit.clik.initial_configuration(
+                clik_setup()[2], clik_setup()[1], **{n: x}
+            ),
+        )
+    )
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("regex, call", [pytest.param(r, c, id=i) for i, r, c in HUGE_CASES])
+def test_huge_and_odd_values_raise_dmperror(backend, regex, call):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no RuntimeWarning (overflow) or ComplexWarning either
+        try:
+            call(backend)
+        except dmpkit.DMPError as exc:
+            msg = str(exc)
+            assert re.search(regex, msg), msg
+            assert len(msg) < MAX_MESSAGE_CHARS, f"{len(msg)} characters: {msg[:300]}"
+        except BaseException as exc:  # noqa: B036 - PanicException is a BaseException
+            pytest.fail(f"{type(exc).__module__}.{type(exc).__name__}: {exc!s:.300}")
+        else:
+            pytest.fail("no exception")
+
+
+def test_a_huge_seed_is_a_valid_seed():
+    _, ctraj, robot, q0, _, _ = clik_setup()
+    q = dmpkit.clik.initial_configuration(robot, ctraj, seed=HUGE)
+    np.testing.assert_allclose(q, q0, rtol=0, atol=1e-6)  # the seed pose converges first
+
+
+def test_track_refuses_a_huge_step_count_before_allocating():
+    """steps=10**30 asks for ~10**33 bytes: refused with the size, in a child whose address
+    space could not even hold one gigabyte more."""
+    out = run_child(
+        """
+        from test_hardening_python import clik_setup, Y0, G, Q0, QG
+        dmp, _, robot, q0, _, _ = clik_setup()
+        for steps in (10**30, 10**400):
+            try:
+                dmpkit.clik.track(robot, q0, dmp.start(Y0, G, Q0, QG), steps=steps)
+            except dmpkit.DMPError as exc:
+                print(str(exc))
+        """,
+        memory_bound=True,
+    )
+    lines = out.strip().splitlines()
+    assert len(lines) == 2, out
+    for line in lines:
+        assert re.match(r"^steps: the result would need \S+e\+\d+ bytes \(", line), line
+        assert "more than the memory limit of" in line and len(line) < MAX_MESSAGE_CHARS
+
+
+def test_track_steps_are_bounded_by_the_memory_limit(monkeypatch):
+    from dmpkit import clik
+
+    dmp, _, robot, q0, _, _ = clik_setup()
+    per_sample = 8 * (clik.TRACK_DOUBLES_PER_JOINT * robot.n_joints + clik.TRACK_DOUBLES_FIXED)
+    monkeypatch.setattr(_validate, "memory_limit", lambda: 11 * per_sample)
+    res = clik.track(robot, q0, dmp.start(Y0, G, Q0, QG), steps=10, dt=0.01)  # 11 samples: fits
+    assert res.q.shape == (11, robot.n_joints)
+    with pytest.raises(dmpkit.DMPError, match=rf"^steps: .*\(12 control samples of {per_sample}"):
+        clik.track(robot, q0, dmp.start(Y0, G, Q0, QG), steps=11, dt=0.01)
+    with pytest.raises(dmpkit.DMPError, match=r"^duration: the result would need"):
+        clik.track(robot, q0, dmp.start(Y0, G, Q0, QG), duration=0.12, dt=0.01)
+
+
+def test_memory_limit_comes_from_the_compiled_core_when_it_has_one(monkeypatch):
+    from dmpkit import _core
+    from dmpkit._constants import DEFAULT_MEMORY_LIMIT
+
+    monkeypatch.delattr(_core, "get_memory_limit", raising=False)
+    assert _validate.memory_limit() == DEFAULT_MEMORY_LIMIT
+    monkeypatch.setattr(_core, "get_memory_limit", lambda: 12345, raising=False)
+    assert _validate.memory_limit() == 12345
+
+
+# ==============================================================================================
+# echoes of user values are short
+
+
+def test_show_truncates_and_notes_the_length():
+    assert _validate.show(12) == "12" and _validate.show(1e300) == "1e+300"
+    assert _validate.show("abc") == "'abc'"
+    assert _validate.show(10**400) == "1.000e+400 (an int of about 401 digits)"
+    s = _validate.show("x" * 1000)
+    assert s.startswith("'xxx") and s.endswith("... (a str of 1000 characters)")
+    assert len(s) < MAX_MESSAGE_CHARS
+    long_list = _validate.show(list(range(10**6)))
+    assert len(long_list) < MAX_MESSAGE_CHARS
+
+    class Loud:
+        def __repr__(self):
+            return "L" * 10**5
+
+    class Broken:
+        def __repr__(self):
+            raise RuntimeError("no repr")
+
+    loud = _validate.show(Loud())
+    assert loud.endswith("... (100000 characters)") and len(loud) < MAX_MESSAGE_CHARS
+    assert _validate.show(Broken()) == "<Broken object>"
+
+
+def test_a_huge_string_option_gives_a_short_message():
+    """A 200 MB string for formulation= must not produce a 200 MB message (nor a copy of it)."""
+    out = run_child(
+        """
+        big = "g" * (200 << 20)
+        for call in (
+            lambda: dmpkit.PositionDMP(formulation=big),
+            lambda: dmpkit.PositionDMP(backend=big),
+            lambda: dmpkit.PositionDMP(n_kernels=10**1000),
+            lambda: dmpkit.scaling_rotation([1, 0, 0], [0, 1, 0], big),
+        ):
+            try:
+                call()
+            except dmpkit.DMPError as exc:
+                print(len(str(exc)), str(exc)[:60])
+        """,
+        memory_bound=True,
+    )
+    lines = out.strip().splitlines()
+    assert len(lines) == 4, out
+    for line in lines:
+        assert int(line.split()[0]) < MAX_MESSAGE_CHARS, line

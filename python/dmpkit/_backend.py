@@ -19,4 +19,6 @@ def engines(backend: str) -> ModuleType:
         from . import reference
 
         return reference
-    raise DMPError(f"backend must be 'rust' or 'numpy', got {backend!r}")
+    from ._validate import show
+
+    raise DMPError(f"backend must be 'rust' or 'numpy', got {show(backend)}")

@@ -102,18 +102,33 @@ def show(value: Any) -> str:
         )
     if isinstance(value, int) and not isinstance(value, bool):
         return _int_text(int(value))
-    try:
+    if isinstance(value, (list, tuple, dict, set, frozenset)):
+        # reprlib abbreviates the items (it never builds the whole repr of a long list)
         text = _SHORT.repr(value)
+        if "..." not in text and len(text) <= SHOW_MAX_CHARS:
+            return text
+        n = len(value)
+        size = f"(a {type(value).__name__} of {n} item{'' if n == 1 else 's'})"
+        if len(text) <= SHOW_MAX_CHARS:
+            return f"{text} {size}"
+        return f"{text[:SHOW_MAX_CHARS]}... {size}"
+    try:
+        text = repr(value)
     except Exception:  # a user object whose __repr__ fails must not hide the real error
         return f"<{type(value).__name__} object>"
     if len(text) <= SHOW_MAX_CHARS:
         return text
-    size = ""
+    return f"{text[:SHOW_MAX_CHARS]}... ({len(text)} characters)"
+
+
+def _scientific(n: int) -> str:
+    """``n`` as ``d.ddde+XX``, also beyond float64's range."""
     try:
-        size = f"a {type(value).__name__} of length {len(value)}"
-    except Exception:  # no len(): note the length of the repr instead
-        size = f"{len(text)} characters"
-    return f"{text[:SHOW_MAX_CHARS]}... ({size})"
+        return f"{float(n):.3e}"
+    except OverflowError:
+        exponent = math.log10(n)
+        whole = math.floor(exponent)
+        return f"{10 ** (exponent - whole):.3f}e+{whole}"
 
 
 def memory_limit() -> int:
@@ -148,7 +163,7 @@ def check_allocation(n_bytes: int, name: str, what: str) -> None:
     limit = memory_limit()
     if n_bytes > limit:
         raise DMPError(
-            f"{name}: the result would need {float(n_bytes):.3e} bytes ({what}), more than the "
+            f"{name}: the result would need {_scientific(n_bytes)} bytes ({what}), more than the "
             f"memory limit of {limit} bytes per call; ask for fewer samples (a runner can be "
             "stepped for as long as needed without storing every sample)"
         )
@@ -360,10 +375,11 @@ def as_quats(x: Any, name: str, n: int | None = None) -> np.ndarray:
 def _real(v: Any, name: str) -> float:
     if isinstance(v, bool) or not isinstance(v, numbers.Real):
         raise DMPError(f"{name}: expected a real number, got {type(v).__name__} {show(v)}")
+    value: Any = v
     try:
-        return float(v)
+        return float(value)
     except OverflowError:  # an int beyond float64's range: report it as the non-finite value it is
-        return math.inf if v > 0 else -math.inf
+        return math.inf if value > 0 else -math.inf
 
 
 def positive(v: Any, name: str) -> float:

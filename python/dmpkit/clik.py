@@ -25,6 +25,7 @@ Quaternions are unit, scalar first: ``w, x, y, z``.
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
 from typing import Any
 
@@ -55,6 +56,17 @@ DEFAULT_DAMPING = 0.01
 #: robot did not follow the DMP (out of reach, singular, or the motion is too fast for the gains).
 DEFAULT_POS_TOL = 0.01  # m
 DEFAULT_ORI_TOL = 0.05  # rad (about 2.9 deg)
+#: Doubles :func:`track` holds per control sample for an n-joint robot, ``TRACK_DOUBLES_PER_JOINT
+#: * n + TRACK_DOUBLES_FIXED``: the result's t, q, qdot, pos, quat, pos_desired, quat_desired,
+#: pos_error, ori_error, speed_ratio and workbench_height (3n + 18) and the desired velocity,
+#: orientation and angular velocity it is computed from (10).
+TRACK_DOUBLES_PER_JOINT = 3
+TRACK_DOUBLES_FIXED = 28
+#: Bounds of :func:`initial_configuration`'s iteration counts. Levenberg-Marquardt converges in
+#: tens of iterations when it converges at all, so larger values only turn an unreachable pose
+#: into a hang; they are refused instead.
+MAX_IK_ITERATIONS = 1_000_000
+MAX_IK_RESTARTS = 1_000_000
 
 
 # --------------------------------------------------------------------------------------------
@@ -114,7 +126,7 @@ def damped_pinv(jacobian: Any, damping: float = DEFAULT_DAMPING) -> np.ndarray:
     -------
     ndarray, shape (n, m)
     """
-    jac = np.asarray(jacobian, dtype=np.float64)
+    jac = v.as_array(jacobian, "jacobian")
     if jac.ndim != 2 or not np.all(np.isfinite(jac)):
         raise DMPError(f"jacobian: expected a finite 2-D array, got shape {jac.shape}")
     lam = v.non_negative(damping, "damping")
@@ -422,11 +434,11 @@ def _trajectory_arrays(
                 "CartesianTrajectory or PositionTrajectory (a rollout), or a runner "
                 "(CartesianDMP.start(...)) with steps="
             )
-    t = np.asarray(traj.t, dtype=np.float64)
+    t = v.as_array(traj.t, "trajectory.t")
     if t.ndim != 1 or t.shape[0] < 2:
         raise DMPError(f"trajectory.t: expected shape (K+1,) with K >= 1, got {t.shape}")
     k1 = t.shape[0]
-    pos = np.asarray(traj.pos, dtype=np.float64)
+    pos = v.as_array(traj.pos, "trajectory.pos")
     if pos.ndim == 3:
         raise DMPError(
             "trajectory: a batch rollout (leading batch axis) cannot be tracked at once; "
@@ -494,10 +506,13 @@ def _workbench(workbench: Any) -> tuple[np.ndarray, np.ndarray] | None:
         ) from None
     p = v.as_vector(point, "workbench point")
     nrm = v.as_vector(normal, "workbench normal")
-    length = float(np.linalg.norm(nrm))
-    if length < 1e-12:
+    # only the direction matters: scaled by its largest component first, a normal of any
+    # length (1e300 or 1e-300) is normalised without overflow or underflow
+    scale = float(np.max(np.abs(nrm)))
+    if scale == 0.0:
         raise DMPError("workbench normal: must be a non-zero vector")
-    return p, nrm / length
+    nrm = nrm / scale
+    return p, nrm / float(np.linalg.norm(nrm))
 
 
 def track(
@@ -619,12 +634,25 @@ def track(
             )
         if steps is not None:
             if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1:
-                raise DMPError(f"steps must be an integer >= 1, got {steps!r}")
+                raise DMPError(f"steps must be an integer >= 1, got {v.show(steps)}")
             k = int(steps)
+            what = "steps"
         else:
-            k = int(math.floor(v.positive(duration, "duration") / dt_ + 0.5))
+            kf = v.positive(duration, "duration") / dt_ + 0.5
+            if not math.isfinite(kf):  # duration / dt overflows for duration=1e300, dt=1e-300
+                raise DMPError(
+                    f"duration: {v.show(duration)} s at dt = {dt_!r} s is more control steps "
+                    "than can be counted; give a shorter duration or a larger dt"
+                )
+            k = math.floor(kf)
             if k < 1:
                 raise DMPError(f"duration: shorter than one control period dt = {dt_:g} s")
+            what = "duration"
+        # checked before anything is allocated: the result holds (steps + 1) samples
+        per_sample = 8 * (TRACK_DOUBLES_PER_JOINT * n + TRACK_DOUBLES_FIXED)
+        v.check_allocation(
+            (k + 1) * per_sample, what, f"{v.show(k + 1)} control samples of {per_sample} bytes"
+        )
         k1 = k + 1
         has_ori = hasattr(runner, "quat") and hasattr(runner, "omega")
         if has_ori and quat is not None:
@@ -787,12 +815,13 @@ def initial_configuration(
         Start of the iteration; default ``robot.home`` if the robot has one, else mid-range.
     tol : float, default 1e-9
         Convergence: position error <= ``tol`` m and orientation error <= ``tol`` rad.
-    max_iter, restarts : int
-        Iterations per attempt; attempts from random seeds after the first.
+    max_iter, restarts : int, default 200, 20
+        Iterations per attempt (1 to ``MAX_IK_ITERATIONS``); attempts from random seeds after
+        the first (0 to ``MAX_IK_RESTARTS``).
     margin : float, default 0.05
         Distance (rad) kept from the joint limits.
     seed : int, default 0
-        Random seed of the restarts.
+        Random seed of the restarts (an integer >= 0).
 
     Returns
     -------
@@ -807,12 +836,12 @@ def initial_configuration(
     n, limits, _ = check_robot(robot)
     if hasattr(pos, "pos") and not isinstance(pos, np.ndarray):
         traj = pos
-        p_arr = np.asarray(traj.pos, dtype=np.float64)
+        p_arr = v.as_array(traj.pos, "pos")
         pos = p_arr[0] if p_arr.ndim == 2 else p_arr
         if quat is None:
             if not hasattr(traj, "quat"):
                 raise DMPError("quat: the trajectory has no orientation; give quat=")
-            q_arr = np.asarray(traj.quat, dtype=np.float64)
+            q_arr = v.as_array(traj.quat, "quat")
             quat = q_arr[0] if q_arr.ndim == 2 else q_arr
     pd = v.as_vector(pos, "pos")
     if quat is None:
@@ -820,6 +849,8 @@ def initial_configuration(
     qd = v.as_quat(quat, "quat")
     qd = qd / np.linalg.norm(qd)
     tol_ = v.positive(tol, "tol")
+    iterations = v.integer(max_iter, "max_iter", 1, MAX_IK_ITERATIONS)
+    attempts = v.integer(restarts, "restarts", 0, MAX_IK_RESTARTS) + 1
     marg = v.non_negative(margin, "margin")
     lo = limits[:, 0] + marg
     hi = limits[:, 1] - marg
@@ -831,16 +862,18 @@ def initial_configuration(
     else:
         start = v.as_vector(q_seed, "q_seed", n)
     fkj = _fk_jac(robot)
-    rng = np.random.default_rng(seed)
+    if isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or seed < 0:
+        raise DMPError(f"seed must be an integer >= 0, got {v.show(seed)}")
+    rng = np.random.default_rng(int(seed))
     lo_f = np.where(np.isfinite(lo), lo, -math.pi)
     hi_f = np.where(np.isfinite(hi), hi, math.pi)
     eye = np.eye(n)
     best = (math.inf, start)
-    for attempt in range(int(restarts) + 1):
+    for attempt in range(attempts):
         q = np.clip(start if attempt == 0 else rng.uniform(lo_f, hi_f), lo, hi)
         e, jac = _pose_error(fkj, q, pd, qd)
         err = 0.5 * float(e @ e)
-        for _ in range(int(max_iter)):
+        for _ in range(iterations):
             if max(float(np.linalg.norm(e[:3])), float(np.linalg.norm(e[3:]))) <= tol_:
                 return q
             h = jac.T @ jac + (err + 1e-3) * eye
@@ -856,6 +889,6 @@ def initial_configuration(
     raise DMPError(
         f"initial_configuration: pose not reached within the joint limits (best errors "
         f"{np.linalg.norm(e[:3]):.3g} m, {np.linalg.norm(e[3:]):.3g} rad after "
-        f"{int(restarts) + 1} attempts); the pose may be out of reach: move it closer to the "
+        f"{attempts} attempts); the pose may be out of reach: move it closer to the "
         "robot, or give q_seed="
     )

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from ._errors import DMPError
-from ._validate import as_quat, as_quats, as_rows, as_times, as_vector
+from ._validate import as_array, as_quat, as_quats, as_rows, as_times, as_vector
 from .reference.so3 import make_sign_continuous, quat_conj, quat_mul, quat_normalize
 from .rotation import RotationLike, scaling_rotation
 
@@ -98,12 +98,20 @@ def peak_speed_ratio(demo_vel: Any, exec_vel: Any) -> float:
     return float(np.max(np.linalg.norm(e, axis=1))) / peak if peak > 0 else float("inf")
 
 
+def _scaled_norm(a: np.ndarray) -> float:
+    """``||a||`` without overflow or underflow: computed on ``a`` divided by its largest
+    |component| (a direction of length 1e300 or 1e-300 is as good as a unit one)."""
+    s = float(np.max(np.abs(a)))
+    return s * float(np.linalg.norm(a / s)) if s > 0.0 else 0.0
+
+
 def _unit_normal(normal: Any, name: str) -> np.ndarray:
     n = as_vector(normal, name)
-    norm = float(np.linalg.norm(n))
-    if norm == 0.0:
+    s = float(np.max(np.abs(n)))
+    if s == 0.0:
         raise DMPError(f"{name}: a plane normal must be non-zero")
-    return n / norm
+    n = n / s
+    return n / float(np.linalg.norm(n))
 
 
 def plane_deviation(positions: Any, point: Any, normal: Any) -> float:
@@ -252,7 +260,10 @@ def global_scaling(
     """
     d = as_vector(demo_dir, "demo_dir")
     n = as_vector(new_dir, "new_dir")
-    return float(np.linalg.norm(n) / np.linalg.norm(d)), scaling_rotation(d, n, rotation)
+    d_norm = _scaled_norm(d)
+    if d_norm == 0.0:
+        raise DMPError("demo_dir: a direction must be non-zero")
+    return _scaled_norm(n) / d_norm, scaling_rotation(d, n, rotation)
 
 
 def axis_angle(rotation_matrix: Any) -> tuple[np.ndarray, float]:
@@ -268,9 +279,11 @@ def axis_angle(rotation_matrix: Any) -> tuple[np.ndarray, float]:
         Unit axis (``[0, 0, 1]`` for the identity).
     angle : float
     """
-    r = np.asarray(rotation_matrix, dtype=np.float64)
+    r = as_array(rotation_matrix, "rotation_matrix")
     if r.shape != (3, 3):
         raise DMPError(f"rotation_matrix: expected shape (3, 3), got {r.shape}")
+    if not np.all(np.isfinite(r)):
+        raise DMPError("rotation_matrix: contains NaN or inf")
     w = np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]])
     angle = math.atan2(0.5 * float(np.linalg.norm(w)), 0.5 * (float(np.trace(r)) - 1.0))
     if np.linalg.norm(w) > 1e-9:

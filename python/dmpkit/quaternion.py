@@ -9,12 +9,13 @@ from typing import Any
 import numpy as np
 
 from ._errors import DMPError
+from ._validate import as_array
 
 __all__ = ["to_scalar_last", "to_scalar_first"]
 
 
 def _quats(q: Any, name: str) -> np.ndarray:
-    a = np.asarray(q, dtype=np.float64)
+    a = as_array(q, name)
     if a.shape[-1:] != (4,):
         raise DMPError(f"{name}: expected shape (..., 4), got {a.shape}")
     return a

@@ -28,6 +28,7 @@ import numpy as np
 from . import metrics as m
 from ._constants import ORIGINAL_REFUSE_REL
 from ._errors import DMPError
+from ._validate import show
 from .dmp import CartesianDMP, PositionDMP
 from .reference.so3 import quat_normalize
 from .rotation import Planar, RotationLike, Workbench
@@ -286,7 +287,7 @@ def load_demo(name: str) -> Demonstration:
         float64 arrays (stored as float32 positions and quaternions, float64 times).
     """
     if name not in SCENARIOS:
-        raise DMPError(f"unknown scenario {name!r}; choose one of {sorted(SCENARIOS)}")
+        raise DMPError(f"unknown scenario {show(name)}; choose one of {sorted(SCENARIOS)}")
     ref = resources.files("dmpkit").joinpath("data", f"{name}.npz")
     with ref.open("rb") as fh, np.load(fh, allow_pickle=False) as z:
         t = np.asarray(z["t"], dtype=np.float64)

@@ -184,14 +184,14 @@ def simulate(
     k1, n = q_cmd.shape
     sub = substeps
     if isinstance(sub, bool) or not isinstance(sub, (int, np.integer)) or sub < 1:
-        raise DMPError(f"substeps must be an integer >= 1, got {substeps!r}")
+        raise DMPError(f"substeps must be an integer >= 1, got {v.show(substeps)}")
     kp = v.positive(position_gain, "position_gain")
     kd = v.non_negative(velocity_gain, "velocity_gain")
     g = v.non_negative(gravity, "gravity")
     base = v.as_vector(base_position, "base_position")
     path = os.fspath(urdf)
     if not os.path.isfile(path):
-        raise DMPError(f"urdf: no such file {path!r}")
+        raise DMPError(f"urdf: no such file {v.show(path)}")
 
     cid = pb.connect(pb.DIRECT)
     try:
@@ -224,7 +224,9 @@ def simulate(
             ee = max(idx)
         else:
             if ee_link not in child:
-                raise DMPError(f"ee_link: no link {ee_link!r} in the URDF; links: {sorted(child)}")
+                raise DMPError(
+                    f"ee_link: no link {v.show(ee_link)} in the URDF; links: {sorted(child)}"
+                )
             ee = child[ee_link]
         if max_forces is None:
             forces = [efforts[j] if efforts[j] > 0 else 1e3 for j in idx]
@@ -327,14 +329,14 @@ def simulate(
 
 def _commands(commands: Any, dt: Any, qdot: Any) -> tuple[np.ndarray, np.ndarray, float]:
     if hasattr(commands, "q") and hasattr(commands, "qdot") and hasattr(commands, "dt"):
-        q = np.array(commands.q, dtype=np.float64)
-        if dt is not None and abs(float(dt) - float(commands.dt)) > 1e-12:
+        q = np.array(v.as_array(commands.q, "commands.q"))
+        if dt is not None and abs(v.positive(dt, "dt") - float(commands.dt)) > 1e-12:
             raise DMPError(f"dt = {dt} differs from the TrackingResult's dt = {commands.dt}")
         dt_ = float(commands.dt)
         if qdot is None:
             qdot = commands.qdot
     else:
-        q = np.array(commands, dtype=np.float64)
+        q = np.array(v.as_array(commands, "commands"))
         if dt is None:
             raise DMPError("dt: give the control period (s) of the joint commands")
         dt_ = v.positive(dt, "dt")

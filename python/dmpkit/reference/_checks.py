@@ -22,6 +22,7 @@ from dmpkit._constants import (
     TRAIN_METHODS,
 )
 from dmpkit._errors import DMPError
+from dmpkit._validate import as_array as as_float_array
 from dmpkit._validate import show
 
 #: Every eigenvalue ``μ`` with ``|hμ|`` beyond this is outside the Euler and RK4 stability regions.
@@ -85,10 +86,9 @@ def branch(value) -> str:
 
 def as_array(name: str, value, shape: tuple) -> np.ndarray:
     """Return a finite float64 copy of ``value`` with the given shape (``-1`` = any length)."""
-    try:
-        a = np.array(value, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise DMPError(f"{name} must be an array of numbers: {exc}") from exc
+    # the public layer's conversion: complex values, masked elements, ragged nesting and ints
+    # beyond float64 are refused rather than cast (a runner's set_goal reaches here directly)
+    a = np.array(as_float_array(value, name))
     if a.ndim != len(shape) or any(s != -1 and s != n for s, n in zip(shape, a.shape)):
         want = "(" + ", ".join("T" if s == -1 else str(s) for s in shape) + ")"
         raise DMPError(f"{name} must have shape {want}, got {a.shape}")

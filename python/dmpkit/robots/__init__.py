@@ -25,6 +25,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 
 from .._errors import DMPError
+from .._validate import as_array, show
 from .kuka_lwr4 import DHRobot, KukaLWR4, quat_to_rotation, rotation_to_quat
 from .urdf import URDFRobot
 
@@ -79,14 +80,14 @@ def check_robot(robot: Any) -> tuple[int, np.ndarray, np.ndarray]:
         )
     n = robot.n_joints
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or int(n) < 1:
-        raise DMPError(f"robot.n_joints must be an integer >= 1, got {n!r}")
+        raise DMPError(f"robot.n_joints must be an integer >= 1, got {show(n)}")
     n = int(n)
-    lim = np.array(robot.joint_limits, dtype=np.float64)
+    lim = np.array(as_array(robot.joint_limits, "robot.joint_limits"))
     if lim.shape != (n, 2) or np.any(np.isnan(lim)) or np.any(lim[:, 0] >= lim[:, 1]):
         raise DMPError(
             f"robot.joint_limits: expected shape ({n}, 2) with lower < upper, got {lim.shape}"
         )
-    vel = np.array(robot.velocity_limits, dtype=np.float64)
+    vel = np.array(as_array(robot.velocity_limits, "robot.velocity_limits"))
     if vel.shape != (n,) or np.any(np.isnan(vel)) or np.any(vel <= 0):
         raise DMPError(
             f"robot.velocity_limits: expected shape ({n},) with every limit > 0 (rad/s), "

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from .._errors import DMPError
-from .._validate import as_vector
+from .._validate import as_array, as_vector
 
 __all__ = ["DHRobot", "KukaLWR4", "rotation_to_quat", "quat_to_rotation"]
 
@@ -36,7 +36,9 @@ def rotation_to_quat(r: Any) -> np.ndarray:
     -------
     ndarray, shape (4,)
     """
-    m = np.asarray(r, dtype=np.float64)
+    m = as_array(r, "r")
+    if m.shape != (3, 3):
+        raise DMPError(f"r: expected a rotation matrix of shape (3, 3), got {m.shape}")
     m00, m01, m02 = float(m[0, 0]), float(m[0, 1]), float(m[0, 2])
     m10, m11, m12 = float(m[1, 0]), float(m[1, 1]), float(m[1, 2])
     m20, m21, m22 = float(m[2, 0]), float(m[2, 1]), float(m[2, 2])
@@ -78,7 +80,7 @@ def quat_to_rotation(q: Any) -> np.ndarray:
 def _transform(t: Any, name: str) -> np.ndarray:
     if t is None:
         return np.eye(4)
-    a = np.asarray(t, dtype=np.float64)
+    a = as_array(t, name)
     if a.shape == (3,):
         out = np.eye(4)
         out[:3, 3] = as_vector(a, name)
@@ -141,7 +143,7 @@ class DHRobot:
         home: Any = None,
         name: str = "DH robot",
     ) -> None:
-        d_ = np.asarray(d, dtype=np.float64)
+        d_ = as_array(d, "d")
         if d_.ndim != 1 or d_.shape[0] < 1:
             raise DMPError(f"d: expected shape (n,) with n >= 1, got {d_.shape}")
         n = d_.shape[0]
@@ -150,7 +152,7 @@ class DHRobot:
         self._a = as_vector(a, "a", n)
         self._alpha = as_vector(alpha, "alpha", n)
         self._offset = np.zeros(n) if offset is None else as_vector(offset, "offset", n)
-        lim = np.asarray(joint_limits, dtype=np.float64)
+        lim = as_array(joint_limits, "joint_limits")
         if lim.shape != (n, 2) or np.any(np.isnan(lim)) or np.any(lim[:, 0] >= lim[:, 1]):
             raise DMPError(
                 f"joint_limits: expected shape ({n}, 2) with lower < upper per joint, "

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from .._errors import DMPError
-from .._validate import as_vector
+from .._validate import as_array, as_vector, show
 from .kuka_lwr4 import _transform, rotation_to_quat
 
 __all__ = ["URDFRobot"]
@@ -89,7 +89,7 @@ class URDFRobot:
                 self.source = "<xml string>"
             else:
                 if not os.path.isfile(text):
-                    raise DMPError(f"urdf: no such file {text!r}")
+                    raise DMPError(f"urdf: no such file {show(text)}")
                 model = pin.buildModelFromUrdf(text)
                 self.source = text
         except DMPError:
@@ -110,7 +110,7 @@ class URDFRobot:
         else:
             if not model.existFrame(ee_frame):
                 names = ", ".join(repr(f.name) for f in model.frames)
-                raise DMPError(f"ee_frame: no frame {ee_frame!r} in the URDF; frames: {names}")
+                raise DMPError(f"ee_frame: no frame {show(ee_frame)} in the URDF; frames: {names}")
             fid = model.getFrameId(ee_frame)
         self._model = model
         self._data = model.createData()
@@ -124,7 +124,7 @@ class URDFRobot:
                 axis=1,
             ).astype(np.float64)
         else:
-            lim = np.array(joint_limits, dtype=np.float64)
+            lim = np.array(as_array(joint_limits, "joint_limits"))
         if lim.shape != (n, 2) or np.any(np.isnan(lim)) or np.any(lim[:, 0] >= lim[:, 1]):
             raise DMPError(
                 f"joint_limits: expected shape ({n}, 2) with lower < upper per joint (from the "
