@@ -724,3 +724,277 @@ def test_a_huge_string_option_gives_a_short_message():
     assert len(lines) == 4, out
     for line in lines:
         assert int(line.split()[0]) < MAX_MESSAGE_CHARS, line
+
+
+# ==============================================================================================
+# atomic saves
+
+#: Saves per writer in the concurrency tests: enough for a torn file to show up within a few
+#: hundred reads with a truncate-then-write save (observed within the first ~20), few enough
+#: to take about a second.
+SAVES = 300
+#: The reader must have looked this many times while the writers ran, or the test proved nothing.
+MIN_READS = 50
+
+
+def _model_pair():
+    """Two models of different file sizes (so a mix of the two cannot look like either)."""
+    a = dmpkit.PositionDMP(n_kernels=400).fit(T, Y)
+    b = dmpkit.PositionDMP(n_kernels=150, formulation="bio").fit(T, Y + 0.1)
+    return a, b
+
+
+_READER = """
+import os, sys, time
+sys.path.insert(0, {tests!r})
+from test_hardening_python import _model_pair
+import dmpkit
+texts = [dmpkit.dumps(m).encode() for m in _model_pair()]
+path, stop = {path!r}, {stop!r}
+print("ready", flush=True)
+reads = bad = loads = 0
+while not os.path.exists(stop):
+    with open(path, "rb") as fh:
+        data = fh.read()
+    reads += 1
+    if data not in texts:
+        bad += 1
+    elif reads % 10 == 0:
+        dmpkit.load(path)
+        loads += 1
+print(reads, bad, loads, flush=True)
+"""
+
+
+def _start_reader(path, stop):
+    from pathlib import Path
+
+    code = _READER.format(tests=str(Path(__file__).parent), path=str(path), stop=str(stop))
+    proc = subprocess.Popen(
+        [sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+    assert proc.stdout.readline().strip() == "ready", proc.stderr.read()
+    return proc
+
+
+def test_a_reader_never_sees_a_torn_file(tmp_path):
+    a, b = _model_pair()
+    path, stop = tmp_path / "model.json", tmp_path / "stop"
+    a.save(path)
+    reader = _start_reader(path, stop)
+    try:
+        for i in range(SAVES):
+            (b if i % 2 == 0 else a).save(path)
+    finally:
+        stop.touch()
+        out, err = reader.communicate(timeout=CHILD_TIMEOUT_S)
+    assert reader.returncode == 0, err
+    reads, bad, loads = map(int, out.split())
+    assert reads >= MIN_READS and loads > 0, out
+    assert bad == 0, f"{bad} of {reads} reads saw a file that is neither model"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["model.json", "stop"]
+
+
+def test_two_concurrent_writers_leave_one_of_the_two_models(tmp_path):
+    path, stop = tmp_path / "model.json", tmp_path / "stop"
+    writer = """
+        import sys
+        from test_hardening_python import _model_pair
+        m = _model_pair()[int(sys.argv[1])]
+        for _ in range({saves}):
+            m.save({path!r})
+        """
+    from pathlib import Path
+
+    prelude = f"import sys; sys.path.insert(0, {str(Path(__file__).parent)!r})\n"
+    code = prelude + textwrap.dedent(writer.format(saves=SAVES, path=str(path)))
+    _model_pair()[0].save(path)
+    reader = _start_reader(path, stop)
+    try:
+        writers = [
+            subprocess.Popen([sys.executable, "-c", code, str(i)], stderr=subprocess.PIPE)
+            for i in (0, 1)
+        ]
+        for w in writers:
+            _, err = w.communicate(timeout=CHILD_TIMEOUT_S)
+            assert w.returncode == 0, err
+    finally:
+        stop.touch()
+        out, err = reader.communicate(timeout=CHILD_TIMEOUT_S)
+    reads, bad, _ = map(int, out.split())
+    assert bad == 0 and reads >= MIN_READS, out
+    texts = [dmpkit.dumps(m) for m in _model_pair()]
+    assert path.read_text() in texts
+    assert dmpkit.load(path).params in [m.params for m in _model_pair()]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["model.json", "stop"]
+
+
+def _fail(*args, **kwargs):
+    raise OSError(28, "No space left on device (simulated)")
+
+
+@pytest.mark.parametrize("where", ["os.replace", "os.fsync", "os.chmod"])
+def test_a_failed_save_leaves_the_old_file_and_no_temporary_file(tmp_path, monkeypatch, where):
+    old, new = _model_pair()
+    path = tmp_path / "model.json"
+    old.save(path)
+    before = path.read_bytes()
+    monkeypatch.setattr(where, _fail)
+    with pytest.raises(OSError, match="simulated"):
+        new.save(path)
+    monkeypatch.undo()
+    assert path.read_bytes() == before
+    assert [p.name for p in tmp_path.iterdir()] == ["model.json"]
+
+
+def test_saving_onto_a_directory_fails_without_a_temporary_file(tmp_path):
+    (tmp_path / "model.json").mkdir()
+    with pytest.raises(OSError):
+        _model_pair()[0].save(tmp_path / "model.json")
+    assert [p.name for p in tmp_path.iterdir()] == ["model.json"]
+    assert (tmp_path / "model.json").is_dir()
+
+
+def test_save_writes_a_synced_temporary_file_then_renames_it(tmp_path, monkeypatch):
+    import os
+
+    events = []
+    real_fsync, real_replace = os.fsync, os.replace
+
+    def fsync(fd):
+        events.append(("fsync", os.path.isdir(f"/proc/self/fd/{fd}")))
+        return real_fsync(fd)
+
+    def replace(src, dst):
+        events.append(("replace", os.path.basename(src), os.path.dirname(src)))
+        return real_replace(src, dst)
+
+    monkeypatch.setattr(os, "fsync", fsync)
+    monkeypatch.setattr(os, "replace", replace)
+    _model_pair()[0].save(tmp_path / "model.json")
+    assert [e[0] for e in events] == ["fsync", "replace", "fsync"]
+    assert events[0][1] is False and events[2][1] is True  # the file, then the folder
+    name, folder = events[1][1], events[1][2]
+    assert folder == str(tmp_path) and name.startswith(".model.json.") and name.endswith(".tmp")
+
+
+def test_save_gives_the_permissions_a_plain_open_would(tmp_path):
+    import os
+    import stat
+
+    old_mask = os.umask(0o027)
+    try:
+        path = tmp_path / "new.json"
+        _model_pair()[0].save(path)
+        assert stat.S_IMODE(path.stat().st_mode) == 0o640  # 0o666 & ~0o027, not mkstemp's 0o600
+    finally:
+        os.umask(old_mask)
+    path.chmod(0o604)
+    _model_pair()[1].save(path)  # an existing file keeps its mode, as open(path, "w") would
+    assert stat.S_IMODE(path.stat().st_mode) == 0o604
+
+
+def test_save_through_a_symbolic_link_replaces_the_file_it_points_to(tmp_path):
+    a, b = _model_pair()
+    real = tmp_path / "real.json"
+    a.save(real)
+    link = tmp_path / "link.json"
+    link.symlink_to(real)
+    b.save(link)
+    assert link.is_symlink() and real.read_text() == dmpkit.dumps(b)
+
+
+def test_save_and_load_refuse_a_path_that_is_not_one(tmp_path):
+    with pytest.raises(dmpkit.DMPError, match=r"^path: expected a str or os.PathLike, got int"):
+        _model_pair()[0].save(HUGE)
+    with pytest.raises(dmpkit.DMPError, match=r"^path: expected a str or os.PathLike") as info:
+        dmpkit.load(HUGE)
+    assert len(str(info.value)) < MAX_MESSAGE_CHARS
+
+
+# ==============================================================================================
+# bounded, UTF-8-checked loads
+
+
+def test_load_reads_at_most_the_limit_from_an_endless_device():
+    """/dev/zero never ends: with the limit lowered to 1 MiB the read stops after 1 MiB + 1
+    bytes, in a child that could not hold the gigabytes an unbounded read would take."""
+    import os
+
+    if not os.path.exists("/dev/zero"):
+        pytest.skip("no /dev/zero on this platform")
+    out = run_child(
+        """
+        dmpkit._constants.MAX_MODEL_FILE_BYTES = 1 << 20
+        try:
+            dmpkit.load("/dev/zero")
+        except dmpkit.DMPError as exc:
+            print(exc)
+        """,
+        memory_bound=True,
+    )
+    assert "more than 1048576 bytes" in out and "largest model file accepted (1048576 bytes" in out
+
+
+def test_a_huge_regular_file_is_refused_from_its_size_without_reading(tmp_path):
+    from dmpkit._constants import MAX_MODEL_FILE_BYTES
+
+    path = tmp_path / "huge.json"
+    with open(path, "wb") as fh:
+        fh.truncate(MAX_MODEL_FILE_BYTES + 1)  # sparse: no disk used
+    out = run_child(
+        f"""
+        try:
+            dmpkit.load({str(path)!r})
+        except dmpkit.DMPError as exc:
+            print(exc)
+        """,
+        memory_bound=True,  # reading it would need more than the child may allocate
+    )
+    assert f"{MAX_MODEL_FILE_BYTES + 1} bytes, more than the largest model file accepted" in out
+
+
+def test_the_size_limit_is_read_at_call_time(tmp_path, monkeypatch):
+    from dmpkit import _constants
+
+    text = dmpkit.dumps(fitted("position", "rust"))
+    path = tmp_path / "m.json"
+    path.write_bytes(text.encode())
+    monkeypatch.setattr(_constants, "MAX_MODEL_FILE_BYTES", len(text))
+    assert dmpkit.load(path).fitted  # exactly at the limit: accepted
+    assert dmpkit.loads(text).fitted
+    monkeypatch.setattr(_constants, "MAX_MODEL_FILE_BYTES", len(text) - 1)
+    with pytest.raises(dmpkit.DMPError, match=rf"{len(text)} bytes, more than the largest"):
+        dmpkit.load(path)
+    with pytest.raises(dmpkit.DMPError, match=rf"{len(text)} characters, more than the largest"):
+        dmpkit.loads(text)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_a_utf8_byte_order_mark_is_accepted(tmp_path, backend):
+    m = fitted("cartesian", backend)
+    text = dmpkit.dumps(m)
+    path = tmp_path / "bom.json"
+    path.write_bytes(b"\xef\xbb\xbf" + text.encode())
+    expected = m.rollout(Y0, G, Q0, QG, 0.01).pos
+    for back in (dmpkit.load(path, backend=backend), dmpkit.loads("\ufeff" + text, backend)):
+        np.testing.assert_array_equal(back.rollout(Y0, G, Q0, QG, 0.01).pos, expected)
+
+
+def test_a_file_that_is_not_utf8_is_a_clear_error(tmp_path):
+    text = dmpkit.dumps(fitted("position", "rust")).encode()
+    path = tmp_path / "latin1.json"
+    path.write_bytes(text[:50] + b"\xe9" + text[50:])
+    with pytest.raises(
+        dmpkit.DMPError, match=r"is not a text file / not UTF-8 \(invalid byte at offset 50\)"
+    ):
+        dmpkit.load(path)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_a_lone_surrogate_in_the_text_is_a_dmperror(backend):
+    text = dmpkit.dumps(fitted("position", "rust"))
+    bad = text.replace('"global"', '"glob\ud800al"')
+    assert bad != text
+    with pytest.raises(dmpkit.DMPError, match=r"^model text: a lone surrogate '\\ud800' at index"):
+        dmpkit.loads(bad, backend)
