@@ -998,3 +998,93 @@ def test_a_lone_surrogate_in_the_text_is_a_dmperror(backend):
     assert bad != text
     with pytest.raises(dmpkit.DMPError, match=r"^model text: a lone surrogate '\\ud800' at index"):
         dmpkit.loads(bad, backend)
+
+
+# ==============================================================================================
+# transactional fits
+
+
+def _with_z_ratio(ratio):
+    """The conftest demo with its goal moved so that |Δ_z| = ratio·||Δ|| (Δ = g_d - y0_d)."""
+    y = Y.copy()
+    dxy = np.linalg.norm((G - Y0)[:2])
+    y[-1, 2] = Y[0, 2] + ratio * dxy / np.sqrt(1.0 - ratio**2)
+    return y
+
+
+def _orientation_with_z_ratio(ratio):
+    """An orientation demo whose initial error e_Q,0,d has |z| = ratio·||e_Q,0,d||."""
+    from conftest import BUMP, MJ, qexp, qmul
+
+    e0 = np.array([0.6, -0.5, 0.0])
+    e0[2] = ratio * np.linalg.norm(e0[:2]) / np.sqrt(1.0 - ratio**2)
+    e = (1 - MJ)[:, None] * e0 + 0.1 * BUMP[:, None] * np.array([1.0, 1.0, 1.0])
+    return qmul(qexp(-e / 2), QG)
+
+
+#: ``original`` warns below ORIGINAL_WARN_REL (1e-2) and refuses below ORIGINAL_REFUSE_REL
+#: (1e-6): these ratios sit well inside each band.
+WARN_RATIO, REFUSE_RATIO = 1e-3, 1e-8
+
+REFITS = {
+    "position": (
+        lambda b: P(b, formulation="original"),
+        lambda m, r: m.fit(T, _with_z_ratio(r)),
+        lambda m: m.weights,
+    ),
+    "orientation": (
+        lambda b: O(b, formulation="original"),
+        lambda m, r: m.fit(T, _orientation_with_z_ratio(r)),
+        lambda m: m.weights,
+    ),
+    "cartesian": (
+        lambda b: C(b, formulation="original"),
+        lambda m, r: m.fit(T, _with_z_ratio(r), Q),
+        lambda m: np.hstack([m.weights, m.orientation_weights]),
+    ),
+}
+
+
+def _state(m):
+    return m.fitted, dmpkit.dumps(m)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("kind", list(REFITS))
+@pytest.mark.parametrize("first", ["fitted", "unfitted"])
+def test_a_fit_that_warns_under_simplefilter_error_leaves_the_model_unchanged(backend, kind, first):
+    make, refit, weights = REFITS[kind]
+    m = make(backend)
+    if first == "fitted":
+        refit(m, 0.5)  # demo A: well separated, no warning
+        w_a = weights(m)
+    before = _state(m)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", dmpkit.DMPWarning)
+        with pytest.raises(dmpkit.DMPWarning, match="original"):
+            refit(m, WARN_RATIO)  # demo B
+    assert _state(m) == before
+    if first == "fitted":
+        np.testing.assert_array_equal(weights(m), w_a)
+    # without the filter the same demo is learnt, and the warning points at the caller
+    with pytest.warns(dmpkit.DMPWarning) as record:
+        refit(m, WARN_RATIO)
+    assert m.fitted and _state(m) != before
+    assert record[0].filename == __file__
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("kind", list(REFITS))
+def test_a_refused_fit_leaves_a_fitted_model_unchanged(backend, kind):
+    make, refit, weights = REFITS[kind]
+    m = make(backend)
+    refit(m, 0.5)
+    before, w_a = _state(m), weights(m)
+    with pytest.raises(dmpkit.DMPError, match="coordinate z"):
+        refit(m, REFUSE_RATIO)
+    assert _state(m) == before
+    np.testing.assert_array_equal(weights(m), w_a)
+    too_short = {"position": (Y[:2],), "orientation": (Q[:2],), "cartesian": (Y[:2], Q[:2])}
+    with pytest.raises(dmpkit.DMPError, match="at least 3 samples"):  # refused before the engine
+        m.fit(T[:2], *too_short[kind])
+    assert _state(m) == before

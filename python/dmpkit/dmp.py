@@ -92,8 +92,19 @@ class _DMPBase:
             kernel_width=v.positive(kernel_width, "kernel_width"),
         )
         self._backend = v.option(backend, "backend", BACKENDS)
-        engine_cls = getattr(engines(self._backend), self._engine_name)
-        self._engine = engine_cls(**self._params)
+        self._engine = self._new_engine()
+
+    def _new_engine(self) -> Any:
+        """An unfitted engine of this model's class, parameters and backend."""
+        return getattr(engines(self._backend), self._engine_name)(**self._params)
+
+    def _fresh_fit(self, fit: Any) -> tuple[Any, list[str]]:
+        """``fit(engine)`` on a fresh engine: the engine and its warnings. The caller emits the
+        warnings and only then installs the engine, so a refused demonstration, or a warning
+        turned into an exception (``warnings.simplefilter("error")``), leaves the model as it
+        was, and a concurrent reader sees the old model or the new one, whole."""
+        engine = self._new_engine()
+        return engine, list(fit(engine))
 
     # -- read-only information -------------------------------------------------------------
     @property
@@ -220,7 +231,9 @@ class PositionDMP(_DMPBase):
         Parameters
         ----------
         t : array_like, shape (T,)
-            Strictly increasing time stamps, T >= 3.
+            Strictly increasing time stamps (s), T >= 3, no step shorter than
+            ``MIN_STEP_REL`` (1e-3) times the median step. ``numpy.datetime64`` /
+            ``timedelta64`` stamps are converted to seconds from the first one.
         y : array_like, shape (T, 3)
             Positions.
         y_dot, y_ddot : array_like, shape (T, 3), optional
@@ -238,13 +251,26 @@ class PositionDMP(_DMPBase):
         DMPError
             Bad input; ``original`` with a start and goal sharing a coordinate; ``global`` with a
             demo ending where it starts.
+
+        Notes
+        -----
+        The model is replaced only by a successful fit: if the demonstration is refused, or a
+        :class:`DMPWarning` is turned into an exception (``warnings.simplefilter("error")``),
+        the model keeps its previous state, fitted or not.
+
+        With the Rust backend the arrays are read in place, without a copy (when they already
+        are float64 and C-contiguous), while the GIL is released: they must not be modified by
+        another thread during the call.
         """
         t = v.as_times(t)
         n = t.shape[0]
         y = v.as_rows(y, "y", 3, n)
         yd = None if y_dot is None else v.as_rows(y_dot, "y_dot", 3, n)
         ydd = None if y_ddot is None else v.as_rows(y_ddot, "y_ddot", 3, n)
-        self._warn(list(self._engine.fit(t, y, yd, ydd, v.optional_positive(tau, "tau"))))
+        tau_d = v.optional_positive(tau, "tau")
+        engine, messages = self._fresh_fit(lambda e: e.fit(t, y, yd, ydd, tau_d))
+        self._warn(messages)
+        self._engine = engine
         return self
 
     @property
@@ -379,7 +405,9 @@ class OrientationDMP(_DMPBase):
         Parameters
         ----------
         t : array_like, shape (T,)
-            Strictly increasing time stamps, T >= 3.
+            Strictly increasing time stamps (s), T >= 3, no step shorter than
+            ``MIN_STEP_REL`` (1e-3) times the median step. ``numpy.datetime64`` /
+            ``timedelta64`` stamps are converted to seconds from the first one.
         q : array_like, shape (T, 4)
             Quaternions ``w, x, y, z`` (normalised here; sign flips allowed).
         tau : float, optional
@@ -389,10 +417,28 @@ class OrientationDMP(_DMPBase):
         -------
         OrientationDMP
             ``self``, fitted.
+
+        Raises
+        ------
+        DMPError
+            Bad input, or a demonstration the formulation cannot encode.
+
+        Notes
+        -----
+        The model is replaced only by a successful fit: if the demonstration is refused, or a
+        :class:`DMPWarning` is turned into an exception (``warnings.simplefilter("error")``),
+        the model keeps its previous state, fitted or not.
+
+        With the Rust backend the arrays are read in place, without a copy (when they already
+        are float64 and C-contiguous), while the GIL is released: they must not be modified by
+        another thread during the call.
         """
         t = v.as_times(t)
         q = v.as_quats(q, "q", t.shape[0])
-        self._warn(list(self._engine.fit(t, q, v.optional_positive(tau, "tau"))))
+        tau_d = v.optional_positive(tau, "tau")
+        engine, messages = self._fresh_fit(lambda e: e.fit(t, q, tau_d))
+        self._warn(messages)
+        self._engine = engine
         return self
 
     @property
@@ -570,6 +616,7 @@ class CartesianDMP(_DMPBase):
         Parameters
         ----------
         t : array_like, shape (T,)
+            Time stamps, as for :meth:`PositionDMP.fit`.
         y : array_like, shape (T, 3)
             Positions.
         q : array_like, shape (T, 4)
@@ -581,6 +628,21 @@ class CartesianDMP(_DMPBase):
         -------
         CartesianDMP
             ``self``, fitted.
+
+        Raises
+        ------
+        DMPError
+            Bad input, or a demonstration the formulation cannot encode.
+
+        Notes
+        -----
+        The model is replaced only by a successful fit: if the demonstration is refused, or a
+        :class:`DMPWarning` is turned into an exception (``warnings.simplefilter("error")``),
+        the model keeps its previous state, fitted or not.
+
+        With the Rust backend the arrays are read in place, without a copy (when they already
+        are float64 and C-contiguous), while the GIL is released: they must not be modified by
+        another thread during the call.
         """
         t = v.as_times(t)
         n = t.shape[0]
@@ -588,8 +650,10 @@ class CartesianDMP(_DMPBase):
         q = v.as_quats(q, "q", n)
         yd = None if y_dot is None else v.as_rows(y_dot, "y_dot", 3, n)
         ydd = None if y_ddot is None else v.as_rows(y_ddot, "y_ddot", 3, n)
-        msgs = self._engine.fit(t, y, q, yd, ydd, v.optional_positive(tau, "tau"))
-        self._warn(list(msgs))
+        tau_d = v.optional_positive(tau, "tau")
+        engine, messages = self._fresh_fit(lambda e: e.fit(t, y, q, yd, ydd, tau_d))
+        self._warn(messages)
+        self._engine = engine
         return self
 
     def rollout(
