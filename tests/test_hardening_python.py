@@ -1088,3 +1088,121 @@ def test_a_refused_fit_leaves_a_fitted_model_unchanged(backend, kind):
     with pytest.raises(dmpkit.DMPError, match="at least 3 samples"):  # refused before the engine
         m.fit(T[:2], *too_short[kind])
     assert _state(m) == before
+
+
+# ==============================================================================================
+# copy, deepcopy and pickle
+
+
+class MyPosition(dmpkit.PositionDMP):
+    """A user subclass: copies and pickles must stay this class."""
+
+    def reach(self):
+        return self.rollout(Y0, G, 0.01)
+
+
+class MyOrientation(dmpkit.OrientationDMP):
+    pass
+
+
+class MyCartesian(dmpkit.CartesianDMP):
+    def __init__(self, label, **kw):  # a different signature: never called on restore
+        super().__init__(**kw)
+        self.label = label
+
+
+def _user_models(backend, fit):
+    out = [
+        MyPosition(n_kernels=N_KERNELS, backend=backend),
+        MyOrientation(n_kernels=N_KERNELS, backend=backend),
+        MyCartesian("pose", n_kernels=N_KERNELS, backend=backend),
+        dmpkit.PositionDMP(n_kernels=N_KERNELS, backend=backend),
+    ]
+    if fit:
+        out[0].fit(T, Y)
+        out[1].fit(T, Q)
+        out[2].fit(T, Y, Q)
+        out[3].fit(T, Y)
+    for m in out[:2] + out[3:]:
+        m.label = "reach"
+    for m in out:
+        m.notes = {"trials": [1, 2]}
+    return out
+
+
+def _rollout(m):
+    if isinstance(m, dmpkit.OrientationDMP):
+        tr = m.rollout(Q0, QG, 0.01)
+        return np.hstack([tr.quat, tr.omega, tr.omega_dot])
+    if isinstance(m, dmpkit.CartesianDMP):
+        tr = m.rollout(Y0, G, Q0, QG, 0.01)
+        return np.hstack([tr.pos, tr.vel, tr.quat, tr.omega])
+    tr = m.rollout(Y0, G, 0.01)
+    return np.hstack([tr.pos, tr.vel, tr.acc])
+
+
+COPIES = {
+    "copy": __import__("copy").copy,
+    "deepcopy": __import__("copy").deepcopy,
+    "pickle": lambda m: __import__("pickle").loads(__import__("pickle").dumps(m)),
+}
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("how", list(COPIES))
+@pytest.mark.parametrize("fit", [True, False], ids=["fitted", "unfitted"])
+def test_copies_keep_the_class_the_attributes_and_the_rollouts(backend, how, fit):
+    for m in _user_models(backend, fit):
+        c = COPIES[how](m)
+        assert type(c) is type(m) and c is not m
+        assert c.label == m.label and c.notes == m.notes
+        assert c.params == m.params and c.backend == backend and c.fitted == fit
+        assert c._engine is not m._engine  # an independent model, rebuilt from the document
+        assert (c.notes is m.notes) == (how == "copy")  # shallow copy shares, the others not
+        if fit:
+            np.testing.assert_array_equal(_rollout(c), _rollout(m))
+            assert dmpkit.dumps(c) == dmpkit.dumps(m)
+        else:
+            with pytest.raises(dmpkit.DMPError, match="not fitted"):
+                _rollout(c)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_a_copy_is_independent_of_its_original(backend):
+    m = _user_models(backend, True)[0]
+    c = __import__("copy").deepcopy(m)
+    c.fit(T, Y + 0.2)
+    c.label = "other"
+    assert m.label == "reach"
+    np.testing.assert_array_equal(_rollout(m), _rollout(_user_models(backend, True)[0]))
+    assert isinstance(c.reach(), dmpkit.PositionTrajectory)
+
+
+class _OldPickle:
+    """Pickles the way earlier versions did: ``_restore(text, backend)``."""
+
+    def __init__(self, text, backend):
+        self.args = (text, backend)
+
+    def __reduce__(self):
+        from dmpkit.persist import _restore
+
+        return (_restore, self.args)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_pickles_of_earlier_versions_still_load(backend):
+    import pickle
+
+    m = fitted("position", backend)
+    back = pickle.loads(pickle.dumps(_OldPickle(dmpkit.dumps(m), backend)))
+    assert type(back) is dmpkit.PositionDMP
+    np.testing.assert_array_equal(_rollout(back), _rollout(m))
+
+
+def test_restoring_into_an_unrelated_class_is_refused():
+    from dmpkit.persist import _restore
+
+    text = dmpkit.dumps(fitted("position", "rust"))
+    with pytest.raises(dmpkit.DMPError, match="holds a PositionDMP, which cannot be restored as"):
+        _restore(dmpkit.OrientationDMP, text, "rust")

@@ -162,11 +162,21 @@ class _DMPBase:
 
         save(self, path)
 
-    def __reduce__(self) -> tuple[Any, tuple[str, str]]:
-        # pickle through the documented JSON format (works for fitted and unfitted models)
+    #: Instance attributes that are the model itself (carried by the JSON document), not
+    #: attributes a user set.
+    _INTERNAL = frozenset({"_engine", "_params", "_backend"})
+
+    def __reduce__(self) -> tuple[Any, tuple[type, str, str], dict[str, Any]]:
+        # copy, deepcopy and pickle go through the documented JSON format (fitted and unfitted
+        # models alike, bit for bit); the class is passed so that a subclass stays one, and
+        # the attributes a user set travel as the state
         from .persist import _restore, dumps
 
-        return (_restore, (dumps(self), self._backend))
+        state = {k: val for k, val in self.__dict__.items() if k not in self._INTERNAL}
+        return (_restore, (type(self), dumps(self), self._backend), state)
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update({k: val for k, val in state.items() if k not in self._INTERNAL})
 
     def __repr__(self) -> str:
         args = ", ".join(f"{k}={val!r}" for k, val in self._params.items())

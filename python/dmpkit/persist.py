@@ -50,10 +50,17 @@ def _part(fit: Any, orientation: bool) -> dict[str, Any]:
 
 
 def _reference_document(dmp: Any) -> dict[str, Any]:
+    from . import dmp as public
+
     eng = dmp._engine
-    kind = {"PositionDMP": "position", "OrientationDMP": "orientation"}.get(
-        type(dmp).__name__, "cartesian"
-    )
+    # by isinstance, not by class name: a user subclass (class MyDMP(PositionDMP)) is saved
+    # as its base kind
+    if isinstance(dmp, public.PositionDMP):
+        kind = "position"
+    elif isinstance(dmp, public.OrientationDMP):
+        kind = "orientation"
+    else:
+        kind = "cartesian"
     pos = ori = None
     if kind == "position":
         pos = eng._fit
@@ -310,6 +317,24 @@ def load(path: PathLike, backend: str = "rust") -> Any:
     return loads(text, backend)
 
 
-def _restore(text: str, backend: str) -> Any:
-    """Pickle support: rebuild a model from its JSON text."""
-    return loads(text, backend)
+def _restore(*args: Any) -> Any:
+    """Pickle and copy support: rebuild a model from its JSON text.
+
+    ``_restore(cls, text, backend)`` makes an instance of ``cls`` (a user subclass stays one,
+    without calling its ``__init__``, as pickle does for plain objects); ``_restore(text,
+    backend)`` is the form written by earlier versions.
+    """
+    if len(args) == 2:
+        return loads(*args)
+    cls, text, backend = args
+    model = loads(text, backend)
+    if type(model) is cls:
+        return model
+    if not (isinstance(cls, type) and issubclass(cls, type(model))):
+        raise DMPError(
+            f"pickle: the document holds a {type(model).__name__}, which cannot be restored as "
+            f"a {getattr(cls, '__name__', show(cls))}"
+        )
+    out: Any = object.__new__(cls)  # as pickle does: no __init__, whose signature may differ
+    out.__dict__.update(model.__dict__)
+    return out
