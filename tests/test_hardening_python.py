@@ -833,7 +833,9 @@ def _fail(*args, **kwargs):
     raise OSError(28, "No space left on device (simulated)")
 
 
-@pytest.mark.parametrize("where", ["os.replace", "os.fsync", "os.chmod"])
+# tempfile.mkstemp failing is what a folder without write permission does (simulated: as root
+# the permission bits would not stop the write)
+@pytest.mark.parametrize("where", ["tempfile.mkstemp", "os.replace", "os.fsync", "os.chmod"])
 def test_a_failed_save_leaves_the_old_file_and_no_temporary_file(tmp_path, monkeypatch, where):
     old, new = _model_pair()
     path = tmp_path / "model.json"
@@ -843,6 +845,28 @@ def test_a_failed_save_leaves_the_old_file_and_no_temporary_file(tmp_path, monke
     with pytest.raises(OSError, match="simulated"):
         new.save(path)
     monkeypatch.undo()
+    assert path.read_bytes() == before
+    assert [p.name for p in tmp_path.iterdir()] == ["model.json"]
+
+
+def test_a_save_into_a_read_only_folder_leaves_the_old_file(tmp_path):
+    old, new = _model_pair()
+    path = tmp_path / "model.json"
+    old.save(path)
+    before = path.read_bytes()
+    tmp_path.chmod(0o500)
+    try:
+        try:
+            (tmp_path / "probe").touch()
+        except PermissionError:
+            pass
+        else:
+            (tmp_path / "probe").unlink()
+            pytest.skip("permission bits are not enforced for this user (root)")
+        with pytest.raises(PermissionError):
+            new.save(path)
+    finally:
+        tmp_path.chmod(0o700)
     assert path.read_bytes() == before
     assert [p.name for p in tmp_path.iterdir()] == ["model.json"]
 
