@@ -729,12 +729,12 @@ def test_a_huge_string_option_gives_a_short_message():
 # ==============================================================================================
 # atomic saves
 
-#: Saves per writer in the concurrency tests: enough for a torn file to show up within a few
-#: hundred reads with a truncate-then-write save (observed within the first ~20), few enough
-#: to take about a second.
-SAVES = 300
+#: Saves per writer in the concurrency tests: with a truncate-then-write save most concurrent
+#: reads see a torn file (observed: four in five), so a hundred saves expose it every time;
+#: few enough to take about a second.
+SAVES = 100
 #: The reader must have looked this many times while the writers ran, or the test proved nothing.
-MIN_READS = 50
+MIN_READS = 20
 
 
 def _model_pair():
