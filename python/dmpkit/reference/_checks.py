@@ -23,7 +23,12 @@ from dmpkit._constants import (
     TRAIN_METHODS,
 )
 from dmpkit._errors import DMPError
+from dmpkit._validate import as_array as as_float_array
+from dmpkit._validate import show
 from dmpkit.limits import check_bytes
+
+#: Every eigenvalue ``μ`` with ``|hμ|`` beyond this is outside the Euler and RK4 stability regions.
+STABILITY_RADIUS = 4.0
 
 __all__ = [
     "as_array",
@@ -44,8 +49,11 @@ __all__ = [
 def positive(name: str, value, allow_zero: bool = False) -> float:
     """Return ``value`` as a float after checking it is finite and > 0 (>= 0 with allow_zero)."""
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise DMPError(f"{name} must be a real number, got {value!r}")
-    v = float(value)
+        raise DMPError(f"{name} must be a real number, got {show(value)}")
+    try:
+        v = float(value)
+    except OverflowError:  # an int beyond float64's range
+        raise DMPError(f"{name} must be finite, got {show(value)}") from None
     if not math.isfinite(v):
         raise DMPError(f"{name} must be finite, got {v!r}")
     if allow_zero:
@@ -59,7 +67,7 @@ def positive(name: str, value, allow_zero: bool = False) -> float:
 def choice(name: str, value, allowed: tuple) -> str:
     """Check that ``value`` is one of ``allowed``."""
     if not isinstance(value, str) or value not in allowed:
-        raise DMPError(f"{name} must be one of {allowed}, got {value!r}")
+        raise DMPError(f"{name} must be one of {allowed}, got {show(value)}")
     return value
 
 
@@ -85,10 +93,9 @@ def branch(value) -> str:
 
 def as_array(name: str, value, shape: tuple) -> np.ndarray:
     """Return a finite float64 copy of ``value`` with the given shape (``-1`` = any length)."""
-    try:
-        a = np.array(value, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise DMPError(f"{name} must be an array of numbers: {exc}") from exc
+    # the public layer's conversion: complex values, masked elements, ragged nesting and ints
+    # beyond float64 are refused rather than cast (a runner's set_goal reaches here directly)
+    a = np.array(as_float_array(value, name))
     if a.ndim != len(shape) or any(s != -1 and s != n for s, n in zip(shape, a.shape)):
         want = "(" + ", ".join("T" if s == -1 else str(s) for s in shape) + ")"
         raise DMPError(f"{name} must have shape {want}, got {a.shape}")
@@ -143,12 +150,11 @@ def stable_step(alpha_z: float, beta_z: float, integrator: str, dt: float, tau: 
 
     if amplification(dt / tau) <= 1.0 + 1e-12:  # the marginal |R| = 1 does not grow
         return
-    # no step with |h mu| > 3 is stable for Euler or RK4: search below 4/rho (rho the largest
-    # |mu|), so a huge dt still finds the boundary in 60 halvings
-    rho = float(np.max(np.abs(np.roots([1.0, alpha_z, alpha_z * beta_z]))))
-    lo, hi = 0.0, dt / tau
-    if np.isfinite(4.0 / rho) and 0 < 4.0 / rho < hi:
-        hi = 4.0 / rho
+    # Both stability regions lie inside |hμ| < 4 (Euler: the disc |1 + z| <= 1; RK4 reaches
+    # |z| ~ 2.8), so the bisection starts at most there: from a huge dt the 60 halvings would
+    # not reach the boundary and would report 0 as the largest stable step.
+    mu_max = float(np.max(np.abs(np.roots([1.0, alpha_z, alpha_z * beta_z]))))
+    lo, hi = 0.0, min(dt / tau, STABILITY_RADIUS / mu_max)
     for _ in range(60):
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if amplification(mid) <= 1.0 + 1e-12 else (lo, mid)
