@@ -33,6 +33,7 @@ pub mod constants;
 pub mod error;
 pub mod formulation;
 pub mod interrupt;
+pub mod least_squares;
 pub mod memory;
 pub mod orientation;
 pub mod parallel;

@@ -791,19 +791,12 @@ pub fn check_output_memory(
 const FIT_VALUES_PER_SAMPLE: u128 = 24;
 
 /// Refuses a fit before it allocates when its work arrays would exceed the memory limit:
-/// `parts` systems (2 for a Cartesian DMP, fitted at the same time) of `samples` samples, and
-/// for least squares the dense `(T + N) × N` system and its SVD factors.
+/// `parts` systems (2 for a Cartesian DMP, fitted at the same time) of `samples` samples.
 pub fn check_fit_memory(cfg: &DmpConfig, samples: usize, parts: usize) -> Result<()> {
     let (t, n) = (samples as u128, cfg.n_kernels as u128);
-    let mut values = t * FIT_VALUES_PER_SAMPLE;
-    if cfg.train == TrainMethod::Ls {
-        let rows = t + if cfg.ridge > 0.0 { n } else { 0 };
-        values += 3 * rows * n + n * n + 3 * rows;
-    }
-    let hint = match cfg.train {
-        TrainMethod::Ls => "use fewer kernels, train='lwr', or a subsampled demonstration",
-        TrainMethod::Lwr => "subsample the demonstration",
-    };
+    // (least squares checks its own system once its bandwidth is known: least_squares.rs)
+    let values = t * FIT_VALUES_PER_SAMPLE + 2 * n;
+    let hint = "subsample the demonstration";
     crate::memory::check(
         crate::memory::f64_bytes(values * parts as u128),
         || {

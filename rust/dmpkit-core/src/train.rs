@@ -1,7 +1,7 @@
 //! Training (SPEC 6): numerical derivatives, forcing targets per formulation, LWR and
 //! (ridge) least-squares weights.
 
-use nalgebra::{DMatrix, Vector3};
+use nalgebra::Vector3;
 use rayon::prelude::*;
 
 use crate::basis::Basis;
@@ -179,59 +179,19 @@ fn lwr(basis: &Basis, x: &[f64], fd: &[Vector3<f64>]) -> Result<Vec<Vector3<f64>
     })?
 }
 
-/// Iteration bound of the least-squares SVD.
-const SVD_MAX_ITERATIONS: usize = 100_000;
-
-/// Least squares over `Φ_ki = x_k Ψ_i/Σ_jΨ_j`, with ridge λ as the augmented system
-/// `[Φ; √λ I] w = [F_d; 0]`, solved by SVD with NumPy's default cut-off `ε·max(rows, N)·σ_max`.
+/// Least squares over `Φ_ki = x_k Ψ_i/Σ_jΨ_j` with ridge λ (see `least_squares.rs`: a banded QR
+/// solve, or NumPy's SVD `lstsq` for singular and ill-conditioned systems).
 fn least_squares(
     basis: &Basis,
     x: &[f64],
     fd: &[Vector3<f64>],
     ridge: f64,
 ) -> Result<Vec<Vector3<f64>>> {
-    let n = basis.len();
-    let t = x.len();
-    let rows = if ridge > 0.0 { t + n } else { t };
-    let mut a = DMatrix::<f64>::zeros(rows, n);
-    let mut b = DMatrix::<f64>::zeros(rows, 3);
-    let mut row = vec![0.0; n];
-    let mut ticker = crate::interrupt::Ticker::new();
-    for k in 0..t {
-        ticker.tick(k)?;
-        basis.normalized_row(x[k], &mut row);
-        for i in 0..n {
-            a[(k, i)] = row[i];
-        }
-        for j in 0..3 {
-            b[(k, j)] = fd[k][j];
-        }
-    }
-    if ridge > 0.0 {
-        let s = ridge.sqrt();
-        for i in 0..n {
-            a[(t + i, i)] = s;
-        }
-    }
-    if !(a.iter().all(|v| v.is_finite()) && b.iter().all(|v| v.is_finite())) {
-        return Err(DmpError::NotEncodable(
-            "least squares: the basis or the targets are not finite; the demonstration's \
-             derivatives overflow (check its units and time stamps) or the kernels are too narrow"
-                .into(),
-        ));
-    }
-    // Bounded iterations: the implicit-shift SVD never stalls a fit (it converges in a few
-    // dozen sweeps on any finite matrix of this size).
-    let svd = a
-        .try_svd(true, true, f64::EPSILON, SVD_MAX_ITERATIONS)
-        .ok_or_else(|| DmpError::NotEncodable("least squares: the SVD did not converge".into()))?;
-    let smax = svd.singular_values.max();
-    let cutoff = f64::EPSILON * rows.max(n) as f64 * smax;
-    let w = svd
-        .solve(&b, cutoff)
-        .map_err(|e| DmpError::NotEncodable(format!("least-squares fit failed: {e}")))?;
-    Ok((0..n)
-        .map(|i| Vector3::new(w[(i, 0)], w[(i, 1)], w[(i, 2)]))
+    let mut flat = crate::memory::with_capacity(3 * fd.len())?;
+    flat.extend(fd.iter().flat_map(|v| v.iter().copied()));
+    let w = crate::least_squares::solve(basis, x, &flat, 3, ridge)?;
+    Ok(w.chunks_exact(3)
+        .map(|c| Vector3::new(c[0], c[1], c[2]))
         .collect())
 }
 
