@@ -170,11 +170,10 @@ impl Banded {
     /// `Rᵀ v` (into `out`).
     fn mul_t(&self, v: &[f64], out: &mut [f64]) {
         out.iter_mut().for_each(|o| *o = 0.0);
-        for i in 0..self.n {
-            let row = &self.r[i * self.bw..(i + 1) * self.bw];
+        for (i, (row, vi)) in self.r.chunks_exact(self.bw).zip(v).enumerate() {
             let end = (i + self.bw).min(self.n);
-            for (j, a) in (i..end).zip(row) {
-                out[j] += a * v[i];
+            for (o, a) in out[i..end].iter_mut().zip(row) {
+                *o += a * vi;
             }
         }
     }
