@@ -65,3 +65,22 @@ def test_long_way_to_the_start_itself_keeps_the_callers_sign(backend, sign):
     q0 = np.array([0.5, 0.5, -0.5, 0.5])
     tr = dmp.rollout(q0, sign * q0, 0.01, branch="long")
     np.testing.assert_allclose(tr.quat[0], q0, atol=1e-15)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("formulation", ["original", "global"])
+def test_a_fit_that_saves_also_loads(backend, formulation):
+    # alpha_z * beta_z = 1e307 (finite, accepted): the weights reach ~1e307 and their sum over
+    # 64 kernels overflows. The fit used to succeed with a model whose file the reader refuses.
+    t, y, _ = _demo()
+    dmp = dmpkit.PositionDMP(
+        n_kernels=64, alpha_z=1.0, beta_z=1e307, formulation=formulation, backend=backend
+    )
+    try:
+        with np.errstate(all="ignore"):
+            dmp.fit(t, y)
+    except dmpkit.DMPError as e:
+        assert "too large" in str(e) or "non-finite" in str(e)
+    else:
+        back = dmpkit.loads(dmpkit.dumps(dmp), backend=backend)
+        np.testing.assert_array_equal(back.weights, dmp.weights)

@@ -225,4 +225,15 @@ def weights(
             f"training produced a non-finite weight for kernel {i}; the demonstration's "
             "derivatives overflow (check its units and time stamps)"
         )
+    # F(x) is a convex combination of the weights times x <= 1: finite column sums of |w| keep
+    # every forcing value finite (the model file reader refuses other weights too)
+    with np.errstate(over="ignore"):
+        sums = np.sum(np.abs(w), axis=0)
+    if not np.all(np.isfinite(sums)):
+        j = int(np.argmax(~np.isfinite(sums)))
+        raise DMPError(
+            "training produced weights too large to use (the absolute values in coordinate "
+            f"{j} sum beyond the floating-point range, so the forcing term could overflow); "
+            "check the demonstration's units and the gains"
+        )
     return w

@@ -238,15 +238,11 @@ fn trained(cfg: &DmpConfig, p: &PartDoc, what: &str) -> Result<Trained> {
             show(expected.widths[i])
         )));
     }
-    // F(x) is a convex combination of the weights times x ≤ 1: sums of |w| that are finite keep
-    // every forcing value finite
-    for j in 0..3 {
-        let total: f64 = p.weights.iter().map(|w| w[j].abs()).sum();
-        if !total.is_finite() {
-            return Err(corrupt(format!(
-                "{what}.weights: column {j} sums to more than the floating-point range"
-            )));
-        }
+    let weights: Vec<Vector3<f64>> = p.weights.iter().map(|w| Vector3::from(*w)).collect();
+    if let Some(j) = crate::system::overflowing_weight_column(&weights) {
+        return Err(corrupt(format!(
+            "{what}.weights: column {j} sums to more than the floating-point range"
+        )));
     }
     if let Some(n) = p.plane_normal {
         let len = Vector3::from(n).norm();

@@ -296,6 +296,13 @@ pub fn fit_system(
              derivatives overflow (check its units and time stamps)"
         )));
     }
+    if let Some(j) = overflowing_weight_column(&weights) {
+        return Err(DmpError::NotEncodable(format!(
+            "training produced weights too large to use (the absolute values in coordinate {j} \
+             sum beyond the floating-point range, so the forcing term could overflow); check the \
+             demonstration's units and the gains"
+        )));
+    }
     ticker.tick(0)?;
     let plane_normal = crate::rotation::demo_plane_normal(y);
     Ok((
@@ -312,6 +319,13 @@ pub fn fit_system(
         },
         warnings,
     ))
+}
+
+/// The first coordinate whose absolute weights sum beyond the floating-point range. `F(x)` is a
+/// convex combination of the weights times `x ≤ 1`, so finite sums keep every forcing value
+/// finite; the model file reader applies the same rule.
+pub fn overflowing_weight_column(weights: &[Vector3<f64>]) -> Option<usize> {
+    (0..3).find(|&j| !weights.iter().map(|w| w[j].abs()).sum::<f64>().is_finite())
 }
 
 /// Integration state of one system: `(y, z, x)` plus the forcing value and right-hand side at
@@ -576,6 +590,13 @@ fn overflow_in_step() -> DmpError {
 /// the motion overflowed the floating-point range (absurd units, gains or model values).
 /// `width` is the number of values per sample in each array.
 pub fn check_finite_output(arrays: &[(&[f64], usize)], dt: f64) -> Result<()> {
+    // fast path without early exits (an OR reduction vectorises); the index only on failure
+    let bad = arrays
+        .iter()
+        .any(|(a, _)| a.iter().fold(false, |b, v| b | !v.is_finite()));
+    if !bad {
+        return Ok(());
+    }
     let first = arrays
         .iter()
         .filter_map(|(a, w)| a.iter().position(|v| !v.is_finite()).map(|i| i / w))
