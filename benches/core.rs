@@ -1,20 +1,26 @@
-//! Criterion benchmarks of the core on the reference problem: one 3-D demonstration of
-//! 3851 samples (7.7 s at 500 Hz) with 100 kernels. Run `cargo bench`; CI only compiles them.
+//! Criterion benchmarks of the core on the reference problem: one 3-D demonstration of 3851
+//! samples (7.7 s at 500 Hz) with 100 kernels, and the same timing in 7 dimensions (a joint-space
+//! motion). Run `cargo bench`; CI only compiles them.
 
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use dmpkit_core::so3::{quat_exp, Quat};
 use dmpkit_core::{
-    CartesianDmp, DmpConfig, ExecOptions, Formulation, Integrator, PositionDmp, RotationSpec,
-    TrainMethod,
+    quat_exp, CartesianDmp, DmpConfig, DynDmp, ExecOptions, Integrator, PositionDmp, Quat,
+    RotationSpec,
 };
 use nalgebra::Vector3;
 
 const SAMPLES: usize = 3851;
 const DT: f64 = 0.002;
 
-fn demo() -> (Vec<f64>, Vec<Vector3<f64>>, Vec<[f64; 4]>) {
+/// Minimum-jerk progress at sample time `s` of a demo of length `tf`.
+fn progress(s: f64, tf: f64) -> f64 {
+    let u = s / tf;
+    u * u * u * (10.0 - 15.0 * u + 6.0 * u * u)
+}
+
+fn demo() -> (Vec<f64>, Vec<f64>, Vec<[f64; 4]>) {
     let t: Vec<f64> = (0..SAMPLES).map(|k| k as f64 * DT).collect();
     let tf = t[SAMPLES - 1];
     let (y0, g) = (
@@ -23,35 +29,41 @@ fn demo() -> (Vec<f64>, Vec<Vector3<f64>>, Vec<[f64; 4]>) {
     );
     let q0 = Quat::new(0.37, 0.6263, -0.67, -0.14);
     let q0 = q0.scale(1.0 / q0.norm());
-    let mut y = Vec::with_capacity(SAMPLES);
+    let mut y = Vec::with_capacity(3 * SAMPLES);
     let mut q = Vec::with_capacity(SAMPLES);
     for &s in &t {
-        let u = s / tf;
-        let m = u * u * u * (10.0 - 15.0 * u + 6.0 * u * u);
+        let m = progress(s, tf);
         let bump = (std::f64::consts::PI * m).sin();
-        y.push(y0 + (g - y0) * m + Vector3::new(0.0, -0.12, 0.15) * bump);
+        y.extend((y0 + (g - y0) * m + Vector3::new(0.0, -0.12, 0.15) * bump).iter());
         q.push((quat_exp(Vector3::new(1.1, -0.6, 0.9) * (0.5 * m)) * q0).to_array());
     }
     (t, y, q)
 }
 
+/// Seven joints moving from one configuration to another with a different bump each.
+fn joint_demo(t: &[f64]) -> Vec<f64> {
+    let tf = t[t.len() - 1];
+    let (q0, qg) = (
+        [0.1, -0.4, 0.2, 1.1, -0.3, 0.6, 0.0],
+        [0.9, 0.3, -0.5, 1.6, 0.4, -0.2, 1.2],
+    );
+    t.iter()
+        .flat_map(|&s| {
+            let m = progress(s, tf);
+            (0..7).map(move |j| {
+                q0[j] + (qg[j] - q0[j]) * m + 0.1 * (j as f64 + 1.0).sqrt() * (3.0 * m).sin()
+            })
+        })
+        .collect()
+}
+
 fn config() -> DmpConfig {
-    DmpConfig::new(
-        100,
-        80.0,
-        20.0,
-        4.61,
-        Formulation::Global,
-        TrainMethod::Lwr,
-        0.0,
-        1.0,
-    )
-    .unwrap()
+    DmpConfig::builder().n_kernels(100).build().unwrap()
 }
 
 fn benches(c: &mut Criterion) {
     let (t, y, q) = demo();
-    let (start, goal) = (Vector3::new(-0.1, 0.0, 0.05), Vector3::new(0.4, 0.05, 0.7));
+    let (start, goal) = ([-0.1, 0.0, 0.05], [0.4, 0.05, 0.7]);
     let (qs, qg) = ([0.74, 0.51, -0.42, 0.13], [0.72, -0.39, 0.48, -0.31]);
     let opts = ExecOptions {
         rotation: RotationSpec::Workbench {
@@ -65,6 +77,15 @@ fn benches(c: &mut Criterion) {
     pos.fit(&t, &y, None, None, None).unwrap();
     let mut cart = CartesianDmp::new(config());
     cart.fit(&t, &y, &q, None, None, None).unwrap();
+    let yj = joint_demo(&t);
+    let mut joints = DynDmp::new(config());
+    joints.fit(&t, &yj, None, None, None).unwrap();
+    let (js, jg) = (
+        vec![0.0, -0.3, 0.3, 1.0, -0.2, 0.5, 0.1],
+        vec![1.0, 0.2, -0.6, 1.5, 0.5, -0.1, 1.4],
+    );
+    let free = ExecOptions::default();
+
     c.bench_function("train/position_lwr", |b| {
         b.iter(|| {
             pos.fit(black_box(&t), black_box(&y), None, None, None)
@@ -73,6 +94,9 @@ fn benches(c: &mut Criterion) {
     });
     c.bench_function("train/cartesian_lwr", |b| {
         b.iter(|| cart.fit(black_box(&t), &y, &q, None, None, None).unwrap())
+    });
+    c.bench_function("train/joints7_lwr", |b| {
+        b.iter(|| joints.fit(black_box(&t), &yj, None, None, None).unwrap())
     });
 
     c.bench_function("rollout/position_euler_3850", |b| {
@@ -83,7 +107,7 @@ fn benches(c: &mut Criterion) {
     });
     let rk4 = ExecOptions {
         integrator: Integrator::Rk4,
-        ..opts
+        ..opts.clone()
     };
     c.bench_function("rollout/position_rk4_3850", |b| {
         b.iter(|| {
@@ -91,10 +115,17 @@ fn benches(c: &mut Criterion) {
                 .unwrap()
         })
     });
-    let orot = opts.rotation;
+    let orot = opts.rotation.clone();
     c.bench_function("rollout/cartesian_euler_3850", |b| {
         b.iter(|| {
             cart.rollout(black_box(&start), &goal, qs, qg, DT, None, &opts, &orot)
+                .unwrap()
+        })
+    });
+    c.bench_function("rollout/joints7_euler_3850", |b| {
+        b.iter(|| {
+            joints
+                .rollout(black_box(&js), &jg, DT, None, &free)
                 .unwrap()
         })
     });
@@ -121,12 +152,22 @@ fn benches(c: &mut Criterion) {
             r
         })
     });
+    let jrun = joints.start(&js, &jg, &free).unwrap();
+    c.bench_function("step/joints7_x3850", |b| {
+        b.iter(|| {
+            let mut r = jrun.clone();
+            for _ in 0..SAMPLES - 1 {
+                r.step(black_box(DT)).unwrap();
+            }
+            r
+        })
+    });
 
-    let starts: Vec<Vector3<f64>> = (0..256)
-        .map(|i| start + Vector3::new(0.001 * i as f64, 0.0, 0.0))
+    let starts: Vec<f64> = (0..256)
+        .flat_map(|i| [start[0] + 0.001 * i as f64, start[1], start[2]])
         .collect();
-    let goals: Vec<Vector3<f64>> = (0..256)
-        .map(|i| goal + Vector3::new(0.0, 0.002 * i as f64, 0.0))
+    let goals: Vec<f64> = (0..256)
+        .flat_map(|i| [goal[0], goal[1] + 0.002 * i as f64, goal[2]])
         .collect();
     let mut group = c.benchmark_group("batch");
     group.sample_size(10);

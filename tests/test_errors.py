@@ -206,7 +206,7 @@ case(
 )
 case(
     "custom-matrix-(4,4)",
-    r"^rotation: expected 'free', Workbench, Planar or a \(3, 3\) matrix",
+    r"^rotation: expected 'free', Workbench, Planar or a \(3, 3\) rotation matrix",
     lambda b: fp(b).rollout(Y0, G, rotation=np.eye(4)),
 )
 case(
@@ -408,12 +408,12 @@ case(
 )
 case(
     "custom-rotation-not-mapping-n_d-to-n",
-    r"n_d to the new",
+    r"direction.* to the new",
     lambda b: fp(b).rollout(Y0, G + [0, 0, 1.0], rotation=np.eye(3)),
 )
 case(
     "custom-scaling_rotation-not-mapping",
-    r"n_d to the new",
+    r"direction.* to the new",
     lambda b: dmpkit.scaling_rotation([1, 0, 0], [0, 1, 0], np.eye(3), backend=b),
 )
 case(
@@ -542,7 +542,7 @@ case(
 )
 case(
     "rotation-not-a-spec",
-    r"^rotation: expected 'free', Workbench, Planar or a \(3, 3\) matrix",
+    r"^rotation: expected 'free', Workbench, Planar or a \(3, 3\) rotation matrix",
     lambda b: fp(b).rollout(Y0, G, rotation=42),
 )
 case(

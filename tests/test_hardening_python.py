@@ -479,7 +479,7 @@ HUGE_CASES = [
     ),
     (
         "custom-matrix",
-        r"^rotation: expected 'free', Workbench, Planar or a \(3, 3\) matrix",
+        r"^rotation: expected 'free', Workbench, Planar or a \(3, 3\) rotation matrix",
         lambda b: fitted("position", b).rollout(
             Y0, G, rotation=[[HUGE, 0, 0], [0, 1, 0], [0, 0, 1]]
         ),

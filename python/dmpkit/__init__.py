@@ -12,18 +12,19 @@ from __future__ import annotations
 from . import clik, metrics, robots, sim
 from ._constants import FORMULATIONS
 from ._errors import DMPError
-from .dmp import CartesianDMP, DMPWarning, OrientationDMP, PositionDMP
+from .dmp import DMP, CartesianDMP, DMPWarning, OrientationDMP, PositionDMP
 from .limits import get_memory_limit, memory_limit, set_memory_limit
 from .persist import dumps, load, loads
 from .quaternion import to_scalar_first, to_scalar_last
 from .rotation import Planar, Workbench, scaling_rotation
-from .trajectory import CartesianTrajectory, OrientationTrajectory, PositionTrajectory
+from .trajectory import CartesianTrajectory, OrientationTrajectory, PositionTrajectory, Trajectory
 
 __version__ = "0.1.0"
 
 __all__ = [
     "CartesianDMP",
     "CartesianTrajectory",
+    "DMP",
     "DMPError",
     "DMPWarning",
     "FORMULATIONS",
@@ -32,6 +33,7 @@ __all__ = [
     "Planar",
     "PositionDMP",
     "PositionTrajectory",
+    "Trajectory",
     "Workbench",
     "clik",
     "metrics",

@@ -12,6 +12,8 @@ _Rotation = tuple[str, _F | None, _F | None, _F | None]
 __all__ = [
     "PositionEngine",
     "PositionRunner",
+    "DMPEngine",
+    "DMPRunner",
     "OrientationEngine",
     "OrientationRunner",
     "CartesianEngine",
@@ -19,6 +21,7 @@ __all__ = [
     "CartesianPositionView",
     "CartesianOrientationView",
     "scaling_rotation",
+    "free_rotation_nd",
     "get_memory_limit",
     "set_memory_limit",
     "model_from_json",
@@ -43,7 +46,10 @@ FORMAT_VERSION: int
 
 def get_memory_limit() -> int: ...
 def set_memory_limit(nbytes: int) -> int: ...
-def model_from_json(text: str) -> PositionEngine | OrientationEngine | CartesianEngine: ...
+def model_from_json(
+    text: str,
+) -> PositionEngine | OrientationEngine | CartesianEngine | DMPEngine: ...
+def free_rotation_nd(n_d: _F, n: _F) -> _F: ...
 def scaling_rotation(
     n_d: _F, n: _F, rotation_spec: _Rotation, demo_plane_normal: _F | None = None
 ) -> _F: ...
@@ -67,6 +73,8 @@ class PositionRunner:
     def goal(self) -> _F: ...
     @property
     def tau(self) -> float: ...
+    @property
+    def n_dims(self) -> int: ...
 
 @final
 class PositionEngine:
@@ -92,6 +100,8 @@ class PositionEngine:
     def to_json(self) -> str: ...
     @property
     def fitted(self) -> bool: ...
+    @property
+    def n_dims(self) -> int | None: ...
     @property
     def weights(self) -> _F: ...
     @property
@@ -141,6 +151,104 @@ class PositionEngine:
         integrator: str,
         initial_velocity: str,
     ) -> PositionRunner: ...
+
+@final
+class DMPRunner:
+    def step(self, dt: float) -> None: ...
+    def step_into(self, dt: float, out: _F) -> None: ...
+    def set_goal(self, goal: ArrayLike) -> None: ...
+    @property
+    def pos(self) -> _F: ...
+    @property
+    def vel(self) -> _F: ...
+    @property
+    def acc(self) -> _F: ...
+    @property
+    def phase(self) -> float: ...
+    @property
+    def t(self) -> float: ...
+    @property
+    def goal(self) -> _F: ...
+    @property
+    def tau(self) -> float: ...
+    @property
+    def n_dims(self) -> int: ...
+
+@final
+class DMPEngine:
+    def __new__(
+        cls,
+        n_kernels: int,
+        alpha_z: float,
+        beta_z: float,
+        alpha_x: float,
+        formulation: str,
+        train: str,
+        ridge: float,
+        kernel_width: float,
+    ) -> DMPEngine: ...
+    def fit(
+        self,
+        t: _F,
+        y: _F,
+        y_dot: _F | None = None,
+        y_ddot: _F | None = None,
+        tau_demo: float | None = None,
+    ) -> list[str]: ...
+    def to_json(self) -> str: ...
+    @property
+    def fitted(self) -> bool: ...
+    @property
+    def n_dims(self) -> int | None: ...
+    @property
+    def weights(self) -> _F: ...
+    @property
+    def centers(self) -> _F: ...
+    @property
+    def widths(self) -> _F: ...
+    @property
+    def tau_demo(self) -> float: ...
+    @property
+    def duration_demo(self) -> float: ...
+    @property
+    def demo_start(self) -> _F: ...
+    @property
+    def demo_goal(self) -> _F: ...
+    @property
+    def demo_initial_velocity(self) -> _F: ...
+    @property
+    def demo_plane_normal(self) -> _F | None: ...
+    def rollout(
+        self,
+        start: _F,
+        goal: _F,
+        dt: float,
+        tau: float | None,
+        duration: float | None,
+        rotation: _Rotation,
+        integrator: str,
+        initial_velocity: str,
+    ) -> tuple[_F, _F, _F, _F, _F]: ...
+    def rollout_batch(
+        self,
+        starts: _F,
+        goals: _F,
+        dt: float,
+        tau: float | None,
+        duration: float | None,
+        rotation: _Rotation,
+        integrator: str,
+        initial_velocity: str,
+    ) -> tuple[_F, _F, _F, _F, _F]: ...
+    def start(
+        self,
+        start: _F,
+        goal: _F,
+        tau: float | None,
+        rotation: _Rotation,
+        integrator: str,
+        initial_velocity: str,
+    ) -> DMPRunner: ...
 
 @final
 class OrientationRunner:

@@ -19,6 +19,7 @@ __all__ = [
     "as_array",
     "as_vector",
     "as_rows",
+    "as_samples",
     "as_times",
     "as_quat",
     "as_quats",
@@ -241,6 +242,22 @@ def as_rows(x: Any, name: str, width: int = 3, n: int | None = None) -> np.ndarr
         raise DMPError(f"{name}: expected {n} rows (one per time stamp), got {a.shape[0]}")
     _finite(a, name)
     return np.ascontiguousarray(a)
+
+
+def as_samples(x: Any, name: str, n: int, dims: int | None = None) -> np.ndarray:
+    """A demonstration's samples: a finite, C-contiguous float64 array of shape ``(n, D)`` with
+    ``D >= 1`` (``D = dims`` when the model's dimension is fixed)."""
+    a = _array(x, name)
+    if a.ndim == 1 and dims is None:
+        raise DMPError(
+            f"{name}: expected shape (T, D), got {a.shape}; a motion of one coordinate is "
+            f"{name}[:, None], shape (T, 1)"
+        )
+    if dims is not None:
+        return as_rows(a, name, dims, n)
+    if a.ndim != 2 or a.shape[1] < 1:
+        raise DMPError(f"{name}: expected shape (T, D) with D >= 1, got {a.shape}")
+    return as_rows(a, name, a.shape[1], n)
 
 
 def _datetime_seconds(a: np.ndarray, name: str) -> np.ndarray:

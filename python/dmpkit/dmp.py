@@ -16,9 +16,9 @@ from . import _validate as v
 from ._backend import BACKENDS, engines
 from ._constants import BRANCHES, FORMULATIONS, INITIAL_VELOCITIES, INTEGRATORS, TRAIN_METHODS
 from .rotation import RotationLike, rotation_arg
-from .trajectory import CartesianTrajectory, OrientationTrajectory, PositionTrajectory
+from .trajectory import CartesianTrajectory, OrientationTrajectory, PositionTrajectory, Trajectory
 
-__all__ = ["PositionDMP", "OrientationDMP", "CartesianDMP", "DMPWarning"]
+__all__ = ["DMP", "PositionDMP", "OrientationDMP", "CartesianDMP", "DMPWarning"]
 
 
 class DMPWarning(UserWarning):
@@ -132,7 +132,7 @@ class _DMPBase:
 
     @property
     def weights(self) -> np.ndarray:
-        """Kernel weights ``w_i``, shape (N, 3) (SPEC 6)."""
+        """Kernel weights ``w_i``, shape (N, D) (N, 3 for the 3-D classes)."""
         return np.asarray(self._part().weights)
 
     @property
@@ -154,6 +154,18 @@ class _DMPBase:
     def duration_demo(self) -> float:
         """The demonstration's duration ``T_d`` in seconds."""
         return float(self._part().duration_demo)
+
+    def to_json(self) -> str:
+        """The model as the versioned JSON document of FORMAT.md (what :meth:`save` writes and
+        :func:`dmpkit.loads` reads); both backends write the same text."""
+        return str(self._engine.to_json())
+
+    @classmethod
+    def _from_engine(cls, params: dict[str, Any], backend: str, engine: Any) -> Any:
+        """A model of this class around an engine read from a document (:func:`dmpkit.loads`)."""
+        model = cls(**params, backend=backend)
+        model._engine = engine
+        return model
 
     def save(self, path: Any) -> None:
         """Write the model as versioned JSON (FORMAT.md); :func:`dmpkit.load` reads it back and
@@ -207,26 +219,69 @@ class _DMPBase:
         return v.positive(dt, "dt"), tau_, v.optional_positive(duration, "duration"), integ, iv
 
 
-class PositionDMP(_DMPBase):
-    __doc__ = (
-        """A position DMP: learn a 3-D motion from one demonstration, replay it from new starts
-    to new goals (SPEC 3, 6, 7).
-"""
-        + _PARAMS_DOC
-        + """
+class DMP(_DMPBase):
+    """A DMP of any dimension D >= 1: learn a motion of D values (joint angles, a 2-D pen
+    stroke, a position) from one demonstration and replay it from new starts to new goals.
+
+    D is fixed by the demonstration at :meth:`fit` (``y`` of shape ``(T, D)``). The
+    formulations act as in 3-D: ``original`` and ``bio`` per coordinate, ``global`` by one
+    magnitude ``s_g`` and the rotation ``R_g`` by the angle between the demonstrated and the new
+    start-to-goal directions in the plane they span (identity on its complement; for D = 3 the
+    minimal rotation of eq. 20, for D = 2 the planar rotation by the signed angle, for D = 1 the
+    sign of the direction change, so that ``global`` equals ``original``).
+
+    Parameters
+    ----------
+    n_kernels : int, default 100
+        Number of Gaussian kernels N >= 2, centres equally spaced in time.
+    alpha_z, beta_z : float, default 80, 20
+        Transformation-system gains (``alpha_z = 4 beta_z`` is critically damped).
+    alpha_x : float, default 4.61
+        Phase decay: ``x`` falls to ``exp(-alpha_x) ~ 0.01`` over the demonstration.
+    formulation : {"original", "bio", "global"}, default "global"
+        ``original``: Ijspeert et al. 2013, forcing scaled per coordinate by ``diag(g - y0)``
+        (eq. 1). ``bio``: Hoffmann et al. 2009 (eq. 5). ``global``: Koutras & Doulgeri 2020,
+        forcing scaled by ``s_g R_g`` (eq. 12).
+    train : {"lwr", "ls"}, default "lwr"
+        Locally weighted regression (the paper's) or least squares.
+    ridge : float, default 0
+        Ridge regularisation lambda >= 0 for ``train="ls"``.
+    kernel_width : float, default 1
+        Scales every kernel's standard deviation.
+    backend : {"rust", "numpy"}, default "rust"
+        The compiled core, or the pure-NumPy reference (slow; for checking).
+
     Examples
     --------
     >>> import numpy as np, dmpkit
-    >>> t = np.linspace(0.0, 1.0, 501)
-    >>> s = t**3 * (10 - 15 * t + 6 * t**2)
-    >>> y = np.stack([s, 0.5 * s, 0.2 * np.sin(np.pi * s)], axis=1)
-    >>> dmp = dmpkit.PositionDMP(n_kernels=30, alpha_z=40.0, beta_z=10.0).fit(t, y)
-    >>> traj = dmp.rollout([0.0, 0.0, 0.0], [0.0, 2.0, 1.0])
-    >>> traj.pos.shape
-    (501, 3)
+    >>> t = np.linspace(0.0, 1.0, 201)
+    >>> y = np.stack([t, np.sin(3 * t)], axis=1)           # a 2-D stroke, shape (T, 2)
+    >>> dmp = dmpkit.DMP(n_kernels=20, formulation="original").fit(t, y)
+    >>> dmp.n_dims
+    2
+    >>> dmp.rollout([0.0, 0.0], [2.0, 1.0], dt=0.005).pos.shape
+    (201, 2)
     """
-    )
-    _engine_name = "PositionEngine"
+
+    _engine_name = "DMPEngine"
+    #: A fixed dimension (3 for :class:`PositionDMP`), or None: the demonstration's.
+    _fixed_dims: int | None = None
+    _trajectory = Trajectory
+
+    @property
+    def n_dims(self) -> int | None:
+        """D, the number of values per sample: fixed by :meth:`fit` (``None`` before, unless
+        the class fixes it)."""
+        d = self._engine.n_dims
+        return None if d is None else int(d)
+
+    def _dims(self) -> int:
+        """D of a fitted model (the engine refuses calls on an unfitted one)."""
+        d = self.n_dims
+        if d is None:
+            # the engine's own "not fitted" error, for the same message on both backends
+            self._engine.demo_start  # noqa: B018 (raises DMPError)
+        return int(d)  # type: ignore[arg-type]
 
     def fit(
         self,
@@ -235,8 +290,8 @@ class PositionDMP(_DMPBase):
         y_dot: Any = None,
         y_ddot: Any = None,
         tau: float | None = None,
-    ) -> PositionDMP:
-        """Learn the demonstration (SPEC 6).
+    ) -> DMP:
+        """Learn the demonstration.
 
         Parameters
         ----------
@@ -244,23 +299,24 @@ class PositionDMP(_DMPBase):
             Strictly increasing time stamps (s), T >= 3, no step shorter than
             ``MIN_STEP_REL`` (1e-3) times the median step. ``numpy.datetime64`` /
             ``timedelta64`` stamps are converted to seconds from the first one.
-        y : array_like, shape (T, 3)
-            Positions.
-        y_dot, y_ddot : array_like, shape (T, 3), optional
+        y : array_like, shape (T, D)
+            The samples, D >= 1 values each (D = 3 for :class:`PositionDMP`). A 1-D motion is
+            ``y[:, None]``, shape (T, 1).
+        y_dot, y_ddot : array_like, shape (T, D), optional
             Velocities and accelerations; default ``numpy.gradient`` (second order) of ``y``.
         tau : float, optional
             The demonstration's time constant ``tau_d``; default its duration.
 
         Returns
         -------
-        PositionDMP
+        DMP
             ``self``, fitted.
 
         Raises
         ------
         DMPError
-            Bad input; ``original`` with a start and goal sharing a coordinate; ``global`` with a
-            demo ending where it starts.
+            Bad input (a shape, a time stamp, a non-finite value); ``original`` with a start and
+            goal sharing a coordinate; ``global`` with a demonstration ending where it starts.
 
         Notes
         -----
@@ -274,9 +330,10 @@ class PositionDMP(_DMPBase):
         """
         t = v.as_times(t)
         n = t.shape[0]
-        y = v.as_rows(y, "y", 3, n)
-        yd = None if y_dot is None else v.as_rows(y_dot, "y_dot", 3, n)
-        ydd = None if y_ddot is None else v.as_rows(y_ddot, "y_ddot", 3, n)
+        y = v.as_samples(y, "y", n, self._fixed_dims)
+        d = y.shape[1]
+        yd = None if y_dot is None else v.as_rows(y_dot, "y_dot", d, n)
+        ydd = None if y_ddot is None else v.as_rows(y_ddot, "y_ddot", d, n)
         tau_d = v.optional_positive(tau, "tau")
         engine, messages = self._fresh_fit(lambda e: e.fit(t, y, yd, ydd, tau_d))
         self._warn(messages)
@@ -285,12 +342,12 @@ class PositionDMP(_DMPBase):
 
     @property
     def demo_start(self) -> np.ndarray:
-        """The demonstration's start ``y0_d``, shape (3,)."""
+        """The demonstration's start ``y0_d``, shape (D,)."""
         return np.asarray(self._engine.demo_start)
 
     @property
     def demo_goal(self) -> np.ndarray:
-        """The demonstration's goal ``g_d``, shape (3,)."""
+        """The demonstration's goal ``g_d``, shape (D,)."""
         return np.asarray(self._engine.demo_goal)
 
     def rollout(
@@ -304,39 +361,47 @@ class PositionDMP(_DMPBase):
         integrator: str = "euler",
         duration: float | None = None,
         initial_velocity: str = "zero",
-    ) -> PositionTrajectory:
-        """Execute from ``start`` to ``goal`` (SPEC 7).
+    ) -> Trajectory:
+        """Execute from ``start`` to ``goal``.
 
         Parameters
         ----------
-        start, goal : array_like, shape (3,)
+        start, goal : array_like, shape (D,)
             New start ``y0`` and goal ``g``.
+        dt : float, default 0.002
+            Integration step and sample spacing in seconds.
+        tau : float, optional
+            Temporal scaling; default the demo's ``tau_d`` (the demo's speed).
+        rotation : "free" or ndarray (D, D), or (D = 3) Workbench or Planar, default "free"
+            How ``global`` chooses ``R_g``; ignored by ``original`` and ``bio``. A matrix must be
+            a rotation taking the demonstrated start-to-goal direction to the new one.
+        integrator : {"euler", "rk4"}, default "euler"
+            Forward Euler or classic RK4 with the phase exact at the stage times.
+        duration : float, optional
+            Length of the rollout in seconds; default ``T_d tau / tau_d``. The rollout has
+            ``K + 1`` samples, ``K = floor(duration / dt + 0.5)``.
+        initial_velocity : {"zero", "demo"}, default "zero"
+            ``z0 = 0``, or the demo's initial velocity mapped by the formulation.
+
+        Returns
+        -------
+        Trajectory
+            ``t`` (K+1,), ``pos``, ``vel``, ``acc`` (K+1, D), ``phase`` (K+1,); a
+            :class:`PositionTrajectory` for a :class:`PositionDMP`.
         """
+        d = self._dims()
         dt_, tau_, dur, integ, iv = self._exec(dt, tau, duration, integrator, initial_velocity)
         out = self._engine.rollout(
-            v.as_vector(start, "start"),
-            v.as_vector(goal, "goal"),
+            v.as_vector(start, "start", d),
+            v.as_vector(goal, "goal", d),
             dt_,
             tau_,
             dur,
-            rotation_arg(rotation),
+            rotation_arg(rotation, dims=d),
             integ,
             iv,
         )
-        return PositionTrajectory(*out)
-
-    rollout.__doc__ = (
-        (rollout.__doc__ or "")
-        + _EXEC_DOC
-        + (
-            """
-        Returns
-        -------
-        PositionTrajectory
-            ``t`` (K+1,), ``pos``, ``vel``, ``acc`` (K+1, 3), ``phase`` (K+1,).
-        """
-        )
-    )
+        return self._trajectory(*out)
 
     def rollout_batch(
         self,
@@ -349,25 +414,29 @@ class PositionDMP(_DMPBase):
         integrator: str = "euler",
         duration: float | None = None,
         initial_velocity: str = "zero",
-    ) -> PositionTrajectory:
+    ) -> Trajectory:
         """Many executions at once: the Rust backend runs them on all cores with the GIL
         released.
 
         Parameters
         ----------
-        starts, goals : array_like, shape (B, 3)
-            One start and one goal per item.
+        starts, goals : array_like, shape (B, D)
+            One start and one goal per item (B may be 0).
+        dt, tau, rotation, integrator, duration, initial_velocity
+            As for :meth:`rollout`, shared by every item.
 
         Returns
         -------
-        PositionTrajectory
-            ``pos``, ``vel``, ``acc`` of shape (B, K+1, 3); ``t`` and ``phase`` (K+1,) shared.
+        Trajectory
+            ``pos``, ``vel``, ``acc`` of shape (B, K+1, D); ``t`` and ``phase`` (K+1,) shared.
         """
+        d = self._dims()
         dt_, tau_, dur, integ, iv = self._exec(dt, tau, duration, integrator, initial_velocity)
-        s = v.as_rows(starts, "starts", 3)
-        g = v.as_rows(goals, "goals", 3, s.shape[0])
-        out = self._engine.rollout_batch(s, g, dt_, tau_, dur, rotation_arg(rotation), integ, iv)
-        return PositionTrajectory(*out)
+        s = v.as_rows(starts, "starts", d)
+        g = v.as_rows(goals, "goals", d, s.shape[0])
+        rot = rotation_arg(rotation, dims=d)
+        out = self._engine.rollout_batch(s, g, dt_, tau_, dur, rot, integ, iv)
+        return self._trajectory(*out)
 
     def start(
         self,
@@ -379,24 +448,60 @@ class PositionDMP(_DMPBase):
         integrator: str = "euler",
         initial_velocity: str = "zero",
     ) -> Any:
-        """A runner for a control loop: ``run.step(dt)`` advances one step without allocating,
-        ``run.pos``, ``run.vel``, ``run.acc``, ``run.phase``, ``run.t`` read the state,
-        ``run.step_into(dt, out)`` writes ``pos, vel, acc, phase`` into a (10,) buffer and
-        ``run.set_goal(goal)`` changes the goal on the fly (SPEC 7).
+        """A runner for a control loop.
+
+        ``run.step(dt)`` advances one step without allocating; ``run.pos``, ``run.vel``,
+        ``run.acc`` (D,), ``run.phase``, ``run.t``, ``run.goal``, ``run.tau`` read the state;
+        ``run.step_into(dt, out)`` writes ``pos, vel, acc, phase`` into a float64 buffer of
+        shape (3D + 1,); ``run.set_goal(goal)`` changes the goal on the fly (the law is
+        recomputed from the original start; position and velocity stay continuous).
 
         Parameters
         ----------
-        start, goal : array_like, shape (3,)
+        start, goal : array_like, shape (D,)
+        tau, rotation, integrator, initial_velocity
+            As for :meth:`rollout`.
+
+        Returns
+        -------
+        DMPRunner or PositionRunner
+            The runner of the backend (the compiled one does not allocate per step).
         """
+        d = self._dims()
         tau_, integ, iv = self._start_options(tau, integrator, initial_velocity)
         return self._engine.start(
-            v.as_vector(start, "start"),
-            v.as_vector(goal, "goal"),
+            v.as_vector(start, "start", d),
+            v.as_vector(goal, "goal", d),
             tau_,
-            rotation_arg(rotation),
+            rotation_arg(rotation, dims=d),
             integ,
             iv,
         )
+
+
+class PositionDMP(DMP):
+    """A position DMP: a :class:`DMP` of a point in 3-D space (D = 3), with every way of
+    choosing ``R_g`` the paper describes: ``rotation="free"`` (eq. 20), ``Workbench(normal)``
+    (eqs. 22-23), ``Planar(exec_normal, demo_normal=None)`` (eq. 21) or a (3, 3) matrix.
+
+    Parameters and methods are those of :class:`DMP`, with shapes (T, 3) and (3,); rollouts are
+    :class:`PositionTrajectory` and runners ``PositionRunner``.
+
+    Examples
+    --------
+    >>> import numpy as np, dmpkit
+    >>> t = np.linspace(0.0, 1.0, 501)
+    >>> s = t**3 * (10 - 15 * t + 6 * t**2)
+    >>> y = np.stack([s, 0.5 * s, 0.2 * np.sin(np.pi * s)], axis=1)
+    >>> dmp = dmpkit.PositionDMP(n_kernels=30, alpha_z=40.0, beta_z=10.0).fit(t, y)
+    >>> traj = dmp.rollout([0.0, 0.0, 0.0], [0.0, 2.0, 1.0])
+    >>> traj.pos.shape
+    (501, 3)
+    """
+
+    _engine_name = "PositionEngine"
+    _fixed_dims = 3
+    _trajectory = PositionTrajectory
 
 
 class OrientationDMP(_DMPBase):

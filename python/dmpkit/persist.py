@@ -1,10 +1,11 @@
 """Saving and loading models: the versioned JSON format of FORMAT.md.
 
-The Rust core reads and writes the format itself (``dmpkit_core::serde``), so a model saved from
-Python can be loaded by a Rust program without Python; the NumPy backend writes the same
-document. Floats are written in their shortest round-trip form, so a loaded model reproduces
-rollouts bit for bit. Every file is checked on load by the core's reader (format name, version,
-sizes, finiteness) before either backend uses it.
+This module only does file and text I/O: the engines write the document (``to_json``) and read
+it (``model_from_json``), the compiled core for the Rust backend (``dmpkit_core::model_file``, so
+a model saved from Python loads in a Rust program without Python) and the NumPy reference for
+its own backend, after the core's reader has checked the file (format name, version, sizes,
+finiteness). Floats are written in their shortest round-trip form, so a loaded model reproduces
+rollouts bit for bit.
 """
 
 from __future__ import annotations
@@ -15,10 +16,7 @@ import re
 import stat
 import tempfile
 import threading
-from types import SimpleNamespace
 from typing import Any, Union
-
-import numpy as np
 
 from . import _constants
 from ._backend import engines
@@ -29,67 +27,17 @@ __all__ = ["save", "load", "dumps", "loads"]
 
 PathLike = Union[str, "os.PathLike[str]"]
 
-_KINDS = {"PositionEngine": "position", "OrientationEngine": "orientation"}
-
-
-def _part(fit: Any, orientation: bool) -> dict[str, Any]:
-    doc = {
-        "weights": np.asarray(fit.weights).tolist(),
-        "centers": np.asarray(fit.centers).tolist(),
-        "widths": np.asarray(fit.widths).tolist(),
-        "tau_demo": float(fit.tau_demo),
-        "duration_demo": float(fit.duration_demo),
-        "start": np.asarray(fit.start).tolist(),
-        "goal": np.asarray(fit.goal).tolist(),
-        "initial_velocity": np.asarray(fit.initial_velocity).tolist(),
-        "plane_normal": None if fit.plane_normal is None else np.asarray(fit.plane_normal).tolist(),
-    }
-    if orientation:
-        doc["initial_error"] = np.asarray(fit.initial_error).tolist()
-    return doc
-
-
-def _reference_document(dmp: Any) -> dict[str, Any]:
-    from . import dmp as public
-
-    eng = dmp._engine
-    # by isinstance, not by class name: a user subclass (class MyDMP(PositionDMP)) is saved
-    # as its base kind
-    if isinstance(dmp, public.PositionDMP):
-        kind = "position"
-    elif isinstance(dmp, public.OrientationDMP):
-        kind = "orientation"
-    else:
-        kind = "cartesian"
-    pos = ori = None
-    if kind == "position":
-        pos = eng._fit
-    elif kind == "orientation":
-        ori = eng._fit
-    else:
-        pos, ori = eng._position._fit, eng._orientation._fit
-    return {
-        "format": "dmpkit-model",
-        "version": 1,
-        "kind": kind,
-        "params": dmp.params,
-        "position": None if pos is None else _part(pos, False),
-        "orientation": None if ori is None else _part(ori, True),
-    }
-
 
 def dumps(dmp: Any) -> str:
-    """The model as JSON text (FORMAT.md).
+    """The model as JSON text (FORMAT.md), as its engine writes it (both backends write the
+    same document).
 
     Parameters
     ----------
-    dmp : PositionDMP or OrientationDMP or CartesianDMP
+    dmp : DMP or PositionDMP or OrientationDMP or CartesianDMP
         Fitted or not.
     """
-    if dmp.backend == "rust":
-        return str(dmp._engine.to_json())
-    # repr() of a Python float is its shortest round-trip form, as the core writes it.
-    return json.dumps(_reference_document(dmp), indent=2)
+    return str(dmp.to_json())
 
 
 def _target(path: Any) -> str:
@@ -153,7 +101,7 @@ def save(dmp: Any, path: PathLike) -> None:
 
     Parameters
     ----------
-    dmp : PositionDMP or OrientationDMP or CartesianDMP
+    dmp : DMP or PositionDMP or OrientationDMP or CartesianDMP
     path : str or path-like
         A symbolic link is followed: the file it points to is replaced.
 
@@ -186,17 +134,6 @@ def save(dmp: Any, path: PathLike) -> None:
     _fsync_directory(folder)
 
 
-def _fit_namespace(part: dict[str, Any]) -> SimpleNamespace:
-    from .reference._engine import readonly
-
-    scalars = ("tau_demo", "duration_demo")
-    ns: dict[str, Any] = {k: float(part[k]) for k in scalars}
-    for k, v in part.items():
-        if k not in scalars:
-            ns[k] = None if v is None else readonly(v)
-    return SimpleNamespace(**ns)
-
-
 def _limit_error(what: str, size: str, limit: int) -> DMPError:
     return DMPError(
         f"{what}: {size}, more than the largest model file accepted ({limit} bytes, "
@@ -216,7 +153,7 @@ def loads(text: str, backend: str = "rust") -> Any:
 
     Returns
     -------
-    PositionDMP or OrientationDMP or CartesianDMP
+    DMP or PositionDMP or OrientationDMP or CartesianDMP
 
     Raises
     ------
@@ -240,27 +177,17 @@ def loads(text: str, backend: str = "rust") -> Any:
             f"model text: a lone surrogate {bad.group()!r} at index {bad.start()} is not valid "
             "Unicode, so this is not a model file's text (decode files with dmpkit.load)"
         )
-    core_engine = engines("rust").model_from_json(text)  # validates the file in one place
-    kind = _KINDS.get(type(core_engine).__name__, "cartesian")
+    # the engine of the backend reads the document (the compiled core checks every file, for
+    # both backends); the public class is the document's kind
+    engine = engines(backend).model_from_json(text)
+    doc = json.loads(text)
     cls = {
         "position": public.PositionDMP,
         "orientation": public.OrientationDMP,
         "cartesian": public.CartesianDMP,
-    }[kind]
-    doc = json.loads(text)
-    model = cls(**doc["params"], backend=backend)
-    if backend == "rust":
-        model._engine = core_engine
-        return model
-    eng = model._engine
-    if kind == "position" and doc["position"] is not None:
-        eng._fit = _fit_namespace(doc["position"])
-    elif kind == "orientation" and doc["orientation"] is not None:
-        eng._fit = _fit_namespace(doc["orientation"])
-    elif kind == "cartesian" and doc["position"] is not None:
-        eng._position._fit = _fit_namespace(doc["position"])
-        eng._orientation._fit = _fit_namespace(doc["orientation"])
-    return model
+        "dmp": public.DMP,
+    }[doc["kind"]]
+    return cls._from_engine(doc["params"], backend, engine)
 
 
 _SURROGATE = re.compile("[\ud800-\udfff]")
@@ -281,7 +208,7 @@ def load(path: PathLike, backend: str = "rust") -> Any:
 
     Returns
     -------
-    PositionDMP or OrientationDMP or CartesianDMP
+    DMP or PositionDMP or OrientationDMP or CartesianDMP
 
     Raises
     ------

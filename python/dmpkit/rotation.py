@@ -70,16 +70,25 @@ def _direction(x: Any, name: str) -> np.ndarray:
     return a / scale if scale > 0.0 else a
 
 
-def rotation_arg(rotation: Any, name: str = "rotation") -> RotationArg:
-    """Converts a user rotation spec to the engines' tuple form."""
+def rotation_arg(rotation: Any, name: str = "rotation", dims: int | None = 3) -> RotationArg:
+    """Converts a user rotation spec to the engines' tuple form.
+
+    ``dims`` is the model's dimension D: a custom matrix must be ``(D, D)``, and ``Workbench``
+    and ``Planar`` (planes in space) need ``D = 3``. ``None`` (a model not fitted yet) accepts
+    any square matrix; the engine checks it against the demonstration's dimension.
+    """
+    shape = "a square rotation matrix" if dims is None else f"a ({dims}, {dims}) rotation matrix"
     if isinstance(rotation, str):
         if rotation != "free":
-            raise DMPError(
-                f"{name}: unknown rotation {show(rotation)}; use 'free', "
-                "dmpkit.Workbench(normal), dmpkit.Planar(exec_normal, demo_normal=None) or a "
-                "(3, 3) rotation matrix"
-            )
+            modes = "'free', " if dims != 3 else "'free', dmpkit.Workbench(normal), "
+            extra = "" if dims != 3 else "dmpkit.Planar(exec_normal, demo_normal=None) or "
+            raise DMPError(f"{name}: unknown rotation {show(rotation)}; use {modes}{extra}{shape}")
         return ("free", None, None, None)
+    if isinstance(rotation, (Workbench, Planar)) and dims is not None and dims != 3:
+        raise DMPError(
+            f"{name}: {type(rotation).__name__} is a 3-D mode (a plane or a table in space); "
+            f"this model has {dims} dimensions: use 'free' or {shape}"
+        )
     if isinstance(rotation, Workbench):
         return ("workbench", _direction(rotation.normal, f"{name}.normal"), None, None)
     if isinstance(rotation, Planar):
@@ -104,13 +113,14 @@ def rotation_arg(rotation: Any, name: str = "rotation") -> RotationArg:
                 m = np.asarray(rotation, dtype=np.float64)
             except (TypeError, ValueError, OverflowError):
                 m = None  # not numeric: the list of accepted specs below says what is
-    if m is not None and m.shape == (3, 3):
+    square = m is not None and m.ndim == 2 and m.shape[0] == m.shape[1] and m.shape[0] >= 1
+    if square and (dims is None or m.shape == (dims, dims)):
         if not np.all(np.isfinite(m)):
             raise DMPError(f"{name}: a custom R_g must be finite")
         return ("custom", None, None, np.ascontiguousarray(m))
-    raise DMPError(
-        f"{name}: expected 'free', Workbench, Planar or a (3, 3) matrix, got {show(rotation)}"
-    )
+    modes = "'free', Workbench, Planar or " if dims in (3, None) else "'free' or "
+    got = f"an array of shape {m.shape}" if m is not None else show(rotation)
+    raise DMPError(f"{name}: expected {modes}{shape}, got {got}")
 
 
 def _unit(v: Any, name: str) -> np.ndarray:

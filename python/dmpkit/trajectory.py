@@ -6,19 +6,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["PositionTrajectory", "OrientationTrajectory", "CartesianTrajectory"]
+__all__ = ["Trajectory", "PositionTrajectory", "OrientationTrajectory", "CartesianTrajectory"]
 
 
 @dataclass(frozen=True)
-class PositionTrajectory:
-    """A position rollout, samples ``k = 0..K`` at ``t_k = k dt`` (SPEC 7).
+class Trajectory:
+    """A rollout of a DMP of dimension D, samples ``k = 0..K`` at ``t_k = k dt``.
 
     Attributes
     ----------
     t : ndarray, shape (K+1,)
         Time stamps in seconds, starting at 0.
-    pos : ndarray, shape (K+1, 3) or (B, K+1, 3)
-        Positions ``y_k``.
+    pos : ndarray, shape (K+1, D) or (B, K+1, D)
+        Positions ``y_k`` (the DMP's values: joint angles for a joint-space DMP).
     vel : ndarray, same shape as ``pos``
         Velocities ``z_k / tau``.
     acc : ndarray, same shape as ``pos``
@@ -32,6 +32,12 @@ class PositionTrajectory:
     vel: np.ndarray
     acc: np.ndarray
     phase: np.ndarray
+
+
+@dataclass(frozen=True)
+class PositionTrajectory(Trajectory):
+    """A position rollout: a :class:`Trajectory` with ``D = 3``, ``pos`` of shape ``(K+1, 3)``
+    (or ``(B, K+1, 3)`` for a batch), in metres."""
 
 
 @dataclass(frozen=True)

@@ -9,10 +9,11 @@ It favours clarity over speed.
 
 from __future__ import annotations
 
+from ._document import model_from_json
 from .cartesian import CartesianEngine, CartesianRunner
 from .orientation import OrientationEngine, OrientationRunner
-from .position import PositionEngine, PositionRunner
-from .rotation import demo_plane_normal, scaling_rotation
+from .position import DMPEngine, DMPRunner, PositionEngine, PositionRunner
+from .rotation import demo_plane_normal, free_rotation_nd, scaling_rotation, scaling_rotation_nd
 from .so3 import (
     coefficients,
     demo_error_branch,
@@ -33,6 +34,8 @@ from .so3 import (
 __all__ = [
     "CartesianEngine",
     "CartesianRunner",
+    "DMPEngine",
+    "DMPRunner",
     "OrientationEngine",
     "OrientationRunner",
     "PositionEngine",
@@ -40,9 +43,11 @@ __all__ = [
     "coefficients",
     "demo_error_branch",
     "demo_plane_normal",
+    "free_rotation_nd",
     "jl",
     "jl_inv",
     "make_sign_continuous",
+    "model_from_json",
     "omega_dot_from",
     "omega_from",
     "quat_conj",
@@ -52,5 +57,6 @@ __all__ = [
     "quat_normalize",
     "rodrigues",
     "scaling_rotation",
+    "scaling_rotation_nd",
     "skew",
 ]

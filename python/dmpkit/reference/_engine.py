@@ -91,6 +91,12 @@ class EngineBase:
     def kernel_width(self) -> float:
         return self._kernel_width
 
+    def to_json(self) -> str:
+        """The model in the versioned JSON format of FORMAT.md (as the compiled engines)."""
+        from ._document import to_json
+
+        return to_json(self)
+
     # -- fitted state -------------------------------------------------------------------------
     @property
     def fitted(self) -> bool:

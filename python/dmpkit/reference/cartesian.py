@@ -73,6 +73,12 @@ class CartesianEngine:
         self._position, self._orientation = position, orientation
         return warnings
 
+    def to_json(self) -> str:
+        """The model in the versioned JSON format of FORMAT.md (as the compiled engines)."""
+        from ._document import to_json
+
+        return to_json(self)
+
     @property
     def fitted(self) -> bool:
         return self._position.fitted and self._orientation.fitted

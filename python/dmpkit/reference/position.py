@@ -1,7 +1,9 @@
-"""Position DMP engine, written from SPEC.md sections 2, 3, 6 and 7.
+"""Point DMP engines, written from SPEC.md sections 2, 3, 6, 7 and 10: a position
+(:class:`PositionEngine`, 3-D) or a point of any dimension (:class:`DMPEngine`, e.g. joint
+angles).
 
-The three transformation systems of SPEC 3 are written out one by one. This is the readable
-statement of the SPEC and the oracle for the tests.
+The three transformation systems of SPEC 3 are written out one by one; they hold verbatim in any
+dimension (SPEC 10). This is the readable statement of the SPEC and the oracle for the tests.
 """
 
 from __future__ import annotations
@@ -28,10 +30,10 @@ from ._engine import (
 )
 from .basis import centers, forcing_term, phase, widths
 from .integrate import step as integrate_step
-from .rotation import demo_plane_normal, scaling_rotation
+from .rotation import demo_plane_normal, scaling_rotation, scaling_rotation_nd
 from .train import gradient, position_targets, weights
 
-__all__ = ["PositionEngine", "PositionRunner"]
+__all__ = ["DMPEngine", "DMPRunner", "PositionEngine", "PositionRunner"]
 
 
 class _PositionLaw:
@@ -48,14 +50,15 @@ class _PositionLaw:
         self.w = fit.weights
         self.c = fit.centers
         self.h = fit.widths
-        self.y0 = _checks.as_array("start", start, (3,))
-        self.g = _checks.as_array("goal", goal, (3,))
+        d = fit.start.shape[0]
+        self.y0 = _checks.as_array("start", start, (d,))
+        self.g = _checks.as_array("goal", goal, (d,))
         delta_d = fit.goal - fit.start  # g_d − y₀,d
         if self.formulation == "original":
             self.dg = self.g - self.y0  # diag(g − y₀)
             self.z0_map = np.diag(self.dg / delta_d)  # S_g = diag(g − y₀) diag(g_d − y₀,d)⁻¹
         elif self.formulation == "bio":
-            self.z0_map = np.eye(3)
+            self.z0_map = np.eye(d)
         elif self.formulation == "global":
             delta = self.g - self.y0
             norm = _checks.scaled_norm(delta)
@@ -68,7 +71,12 @@ class _PositionLaw:
                     "of the scaling rotation is undefined; move the goal away from the start"
                 )
             self.s_g = norm / norm_d  # eq. 13
-            self.r_g = scaling_rotation(delta_d / norm_d, delta / norm, rotation, fit.plane_normal)
+            if d == 3:
+                self.r_g = scaling_rotation(
+                    delta_d / norm_d, delta / norm, rotation, fit.plane_normal
+                )
+            else:  # SPEC 10
+                self.r_g = scaling_rotation_nd(delta_d / norm_d, delta / norm, rotation)
             self.z0_map = self.s_g * self.r_g
         self.z0_demo = fit.tau_demo * fit.initial_velocity
 
@@ -86,12 +94,12 @@ class _PositionLaw:
     def initial_z(self, mode: str) -> np.ndarray:
         """SPEC 7 start state: ``z₀ = 0`` or ``M τ_d ẏ_d(t₀)``."""
         if mode == "zero":
-            return np.zeros(3)
+            return np.zeros(self.y0.shape[0])
         return self.z0_map @ self.z0_demo
 
 
 class PositionEngine(EngineBase):
-    """Reference position DMP (SPEC 2, 3, 6, 7).
+    """Reference position DMP (SPEC 2, 3, 6, 7): a point in 3-D space.
 
     Parameters
     ----------
@@ -108,6 +116,21 @@ class PositionEngine(EngineBase):
     """
 
     _fit_call = "fit(t, y)"
+    #: The dimension D of the points (None: any, fixed by the demonstration).
+    _dims: int | None = 3
+    #: The runner class :meth:`start` returns (set below, after the runners are defined).
+    _runner_class: type[PositionRunner]
+
+    @property
+    def n_dims(self) -> int | None:
+        """D: 3 for positions; the demonstration's for a DMP of any dimension (None unfitted)."""
+        if self._fit is not None:
+            return int(self._fit.start.shape[0])
+        return self._dims
+
+    def _points(self, name: str, v, rows: int) -> np.ndarray:
+        """``v`` checked to have shape ``(rows, D)`` (``rows = -1``: any number)."""
+        return _checks.as_array(name, v, (rows, self._fitted().start.shape[0]))
 
     def fit(self, t, y, y_dot=None, y_ddot=None, tau_demo=None) -> list[str]:
         """Learn the weights from a demonstration (SPEC 6).
@@ -130,15 +153,18 @@ class PositionEngine(EngineBase):
         """
         t = check_time(t)
         n_samples = t.shape[0]
-        y = _checks.as_array("y", y, (n_samples, 3))
+        y = _checks.as_array("y", y, (n_samples, -1 if self._dims is None else self._dims))
+        d = y.shape[1]
+        if d < 1:
+            raise DMPError(f"y: expected shape (T, D) with D >= 1, got {y.shape}")
         _checks.fit_memory(n_samples, self.n_kernels, self.train, self.ridge)
         duration = float(t[-1] - t[0])
         tau_d = tau_demo_value(tau_demo, duration)
-        yd = gradient(y, t) if y_dot is None else _checks.as_array("y_dot", y_dot, (n_samples, 3))
+        yd = gradient(y, t) if y_dot is None else _checks.as_array("y_dot", y_dot, (n_samples, d))
         if y_ddot is None:
             ydd = gradient(yd, t)
         else:
-            ydd = _checks.as_array("y_ddot", y_ddot, (n_samples, 3))
+            ydd = _checks.as_array("y_ddot", y_ddot, (n_samples, d))
         x = phase(t, float(t[0]), self.alpha_x, tau_d)
         fd, warnings = position_targets(
             self.formulation, y, yd, ydd, x, tau_d, self.alpha_z, self.beta_z
@@ -147,7 +173,7 @@ class PositionEngine(EngineBase):
         h = widths(c, self.kernel_width)
         check_kernels(c, h, self.n_kernels, self.kernel_width, self.alpha_x)
         w = weights(self.train, x, fd, c, h, self.ridge)
-        normal = demo_plane_normal(y)
+        normal = demo_plane_normal(y) if d == 3 else None  # a plane in space: 3-D only
         self._fit = SimpleNamespace(
             weights=readonly(w),
             centers=readonly(c),
@@ -163,12 +189,12 @@ class PositionEngine(EngineBase):
 
     @property
     def demo_start(self) -> np.ndarray:
-        """``y₀,d``, shape (3,)."""
+        """``y₀,d``, shape (D,)."""
         return self._fitted().start
 
     @property
     def demo_goal(self) -> np.ndarray:
-        """``g_d``, shape (3,)."""
+        """``g_d``, shape (D,)."""
         return self._fitted().goal
 
     def rollout(
@@ -187,7 +213,7 @@ class PositionEngine(EngineBase):
         Returns
         -------
         t : numpy.ndarray, shape (K+1,)
-        pos, vel, acc : numpy.ndarray, shape (K+1, 3)
+        pos, vel, acc : numpy.ndarray, shape (K+1, D)
             ``y_k``, ``z_k/τ``, ``r_k/τ²``.
         phase : numpy.ndarray, shape (K+1,)
         """
@@ -211,12 +237,13 @@ class PositionEngine(EngineBase):
         integrator="rk4",
         initial_velocity="zero",
     ):
-        """:meth:`rollout` for each of ``starts (B, 3)``, ``goals (B, 3)``, stacked.
+        """:meth:`rollout` for each of ``starts (B, D)``, ``goals (B, D)``, stacked.
 
-        Returns ``(t (K+1,), pos (B, K+1, 3), vel, acc, phase (K+1,))``.
+        Returns ``(t (K+1,), pos (B, K+1, D), vel, acc, phase (K+1,))``.
         """
-        starts = _checks.as_array("starts", starts, (-1, 3))
-        goals = _checks.as_array("goals", goals, (starts.shape[0], 3))
+        starts = self._points("starts", starts, -1)
+        goals = self._points("goals", goals, starts.shape[0])
+        d = starts.shape[1]
         fit = self._fitted()
         dt = check_dt(dt)
         tau_v = check_tau(tau, fit.tau_demo)
@@ -225,7 +252,7 @@ class PositionEngine(EngineBase):
         _checks.output_memory(starts.shape[0], k_steps + 1, 9, 2)
         t = np.arange(k_steps + 1) * dt
         ph = fit_phase_grid(self.alpha_x, tau_v, dt, k_steps)
-        pos = np.empty((starts.shape[0], k_steps + 1, 3))
+        pos = np.empty((starts.shape[0], k_steps + 1, d))
         vel = np.empty_like(pos)
         acc = np.empty_like(pos)
         for b in range(starts.shape[0]):
@@ -237,9 +264,9 @@ class PositionEngine(EngineBase):
     def start(
         self, start, goal, tau=None, rotation=None, integrator="rk4", initial_velocity="zero"
     ) -> PositionRunner:
-        """A :class:`PositionRunner` at the SPEC 7 start state."""
+        """A runner at the SPEC 7 start state."""
         fit = self._fitted()
-        return PositionRunner(
+        return self._runner_class(
             self,
             start,
             goal,
@@ -264,7 +291,7 @@ def fit_phase_grid(alpha_x: float, tau: float, dt: float, k_steps: int) -> np.nd
 def _run(runner, dt: float, k_steps: int):
     """Sample a fresh position runner on ``k = 0..K``."""
     t = np.arange(k_steps + 1) * dt
-    pos = np.empty((k_steps + 1, 3))
+    pos = np.empty((k_steps + 1, runner.n_dims))
     vel = np.empty_like(pos)
     acc = np.empty_like(pos)
     ph = np.empty(k_steps + 1)
@@ -316,14 +343,20 @@ class PositionRunner:
         self._y, self._z, self._x = y, z, x
         self._t += dt
 
+    @property
+    def n_dims(self) -> int:
+        """D."""
+        return int(self._y.shape[0])
+
     def step_into(self, dt, out) -> None:
-        """:meth:`step`, then write ``pos (3), vel (3), acc (3), phase (1)`` into ``out (10,)``."""
-        check_out(out, 10)
+        """:meth:`step`, then write ``pos, vel, acc (D each), phase`` into ``out (3D+1,)``."""
+        d = self.n_dims
+        check_out(out, 3 * d + 1)
         self.step(dt)
-        out[0:3] = self.pos
-        out[3:6] = self.vel
-        out[6:9] = self.acc
-        out[9] = self.phase
+        out[0:d] = self.pos
+        out[d : 2 * d] = self.vel
+        out[2 * d : 3 * d] = self.acc
+        out[3 * d] = self.phase
 
     def set_goal(self, goal) -> None:
         """Change the goal (SPEC 7 "Goal change").
@@ -344,17 +377,17 @@ class PositionRunner:
 
     @property
     def pos(self) -> np.ndarray:
-        """``y``, shape (3,)."""
+        """``y``, shape (D,)."""
         return self._y.copy()
 
     @property
     def vel(self) -> np.ndarray:
-        """``z/τ``, shape (3,)."""
+        """``z/τ``, shape (D,)."""
         return self._z / self._tau
 
     @property
     def acc(self) -> np.ndarray:
-        """``r(y, z, x)/τ²``, shape (3,)."""
+        """``r(y, z, x)/τ²``, shape (D,)."""
         return self._law.rhs(self._y, self._z, self._x) / self._tau**2
 
     @property
@@ -367,10 +400,28 @@ class PositionRunner:
 
     @property
     def goal(self) -> np.ndarray:
-        """The current goal ``g``, shape (3,)."""
+        """The current goal ``g``, shape (D,)."""
         return self._law.g.copy()
 
     @property
     def tau(self) -> float:
         """Temporal scaling ``τ``."""
         return self._tau
+
+
+class DMPRunner(PositionRunner):
+    """Step-by-step execution of a :class:`DMPEngine` (SPEC 7, 10)."""
+
+
+class DMPEngine(PositionEngine):
+    """Reference DMP of a point of any dimension D >= 1, fixed by the demonstration (SPEC 10).
+
+    The laws of SPEC 3 hold verbatim with ``y, z, g, w_i`` in R^D; ``global``'s ``R_g`` is the
+    rotation in the plane of ``n_d`` and ``n`` (SPEC 10), and in 3-D every mode of SPEC 5.
+    """
+
+    _dims = None
+    _runner_class = DMPRunner
+
+
+PositionEngine._runner_class = PositionRunner

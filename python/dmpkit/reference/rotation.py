@@ -24,7 +24,7 @@ from dmpkit._validate import show
 from ._checks import as_array
 from .so3 import rodrigues
 
-__all__ = ["demo_plane_normal", "scaling_rotation"]
+__all__ = ["demo_plane_normal", "free_rotation_nd", "scaling_rotation", "scaling_rotation_nd"]
 
 ROTATION_KINDS = ("free", "workbench", "planar", "custom")
 
@@ -218,3 +218,95 @@ def demo_plane_normal(y) -> np.ndarray | None:
     if scale == 0.0 or abs(pa) <= PLANAR_TURN_TOL * scale:
         return None
     return math.copysign(1.0, pa) * p
+
+
+def free_rotation_nd(n_d, n) -> np.ndarray:
+    """The minimal rotation taking unit ``n_d`` to unit ``n`` in R^D (SPEC 10).
+
+    With ``c = n_dᵀn`` and ``v = n − c n_d``: if ``||v|| > FREE_PARALLEL_TOL``, ``v̂ = v/||v||``,
+    ``θ = atan2(||v||, c)`` and ``R = I + sin θ (v̂ n_dᵀ − n_d v̂ᵀ) + (cos θ − 1)(n_d n_dᵀ + v̂ v̂ᵀ)``;
+    else ``R = I`` if ``c > 0``; else (``n = −n_d``) the half turn ``R = I − 2(n_d n_dᵀ + v̂ v̂ᵀ)``
+    with ``v̂ = (e_j − n_d,j n_d)/||·||``, ``j = argmin_j |n_d,j|`` (first index on ties).
+    In one dimension ``R = sign(n n_d)``.
+
+    Parameters
+    ----------
+    n_d, n : array_like, shape (D,)
+        Unit directions.
+
+    Returns
+    -------
+    numpy.ndarray, shape (D, D)
+    """
+    n_d = np.asarray(n_d, dtype=np.float64)
+    n = np.asarray(n, dtype=np.float64)
+    d = n_d.shape[0]
+    if d == 1:
+        return np.array([[-1.0 if float(n[0] * n_d[0]) < 0.0 else 1.0]])
+    c = float(n_d @ n)
+    v = n - c * n_d
+    vn = float(np.linalg.norm(v))
+    if vn > FREE_PARALLEL_TOL:
+        v = v / vn
+        theta = math.atan2(vn, c)
+        return (
+            np.eye(d)
+            + math.sin(theta) * (np.outer(v, n_d) - np.outer(n_d, v))
+            + (math.cos(theta) - 1.0) * (np.outer(n_d, n_d) + np.outer(v, v))
+        )
+    if c > 0.0:
+        return np.eye(d)
+    j = int(np.argmin(np.abs(n_d)))
+    v = -n_d[j] * n_d
+    v[j] += 1.0
+    v = v / np.linalg.norm(v)
+    return np.eye(d) - 2.0 * (np.outer(n_d, n_d) + np.outer(v, v))
+
+
+def scaling_rotation_nd(n_d, n, rotation) -> np.ndarray:
+    """``R_g`` in R^D, ``D != 3`` (SPEC 10): ``free`` is :func:`free_rotation_nd`, ``custom`` a
+    checked ``(D, D)`` rotation; ``planar`` and ``workbench`` are 3-D modes and refused.
+
+    Parameters
+    ----------
+    n_d, n : array_like, shape (D,)
+    rotation : tuple or None
+        ``(kind, v1, v2, m)`` as for :func:`scaling_rotation`.
+
+    Returns
+    -------
+    numpy.ndarray, shape (D, D)
+    """
+    n_d = np.asarray(n_d, dtype=np.float64)
+    d = n_d.shape[0]
+    n = as_array("n", n, (d,))
+    kind, _, _, m = rotation if rotation is not None else ("free", None, None, None)
+    if kind == "free":
+        return free_rotation_nd(n_d, n)
+    if kind == "custom":
+        r = as_array("rotation", m, (-1, -1))
+        if r.shape != (d, d):
+            raise DMPError(
+                f"rotation='custom': R must have shape ({d}, {d}) (the model's dimension), got "
+                f"{r.shape}"
+            )
+        ortho = float(np.max(np.abs(r.T @ r - np.eye(d))))
+        det = float(np.linalg.det(r))
+        if ortho > CUSTOM_ORTHONORMAL_TOL or abs(det - 1.0) > CUSTOM_ORTHONORMAL_TOL:
+            raise DMPError(
+                f"rotation='custom': R must be a proper rotation (max|RᵀR − I| = {ortho:.2e}, "
+                f"det R = {det!r})"
+            )
+        miss = float(np.linalg.norm(r @ n_d - n))
+        if miss > CUSTOM_DIRECTION_TOL:
+            raise DMPError(
+                "rotation='custom': R must map the demonstrated start-goal direction n_d to the "
+                f"new one n (||R n_d - n|| = {miss!r} > {CUSTOM_DIRECTION_TOL})"
+            )
+        return r
+    if kind in ("planar", "workbench"):
+        raise DMPError(
+            f"rotation: Planar and Workbench are 3-D modes (a plane or a table in space); this "
+            f"model has {d} dimensions: use 'free' or a custom ({d}, {d}) rotation"
+        )
+    raise DMPError(f"rotation kind must be one of {ROTATION_KINDS}, got {show(kind)}")

@@ -42,13 +42,14 @@ def _check_original(delta: np.ndarray, what: str, delta_name: str) -> list[str]:
     """SPEC 6 `original` refusal and warning on the coordinates of ``delta``."""
     norm = float(np.linalg.norm(delta))
     warnings: list[str] = []
-    for j in range(3):
+    axes = _AXES if delta.shape[0] == 3 else tuple(str(j) for j in range(delta.shape[0]))
+    for j in range(delta.shape[0]):
         dj = abs(float(delta[j]))
         if dj <= ORIGINAL_REFUSE_REL * norm:
             raise DMPError(
                 f"formulation='original' cannot encode this {what} demonstration: coordinate "
-                f"{_AXES[j]} (index {j}) of {delta_name} is {float(delta[j])!r} "
-                f"(|Δ_{_AXES[j]}| <= {ORIGINAL_REFUSE_REL}·||Δ|| with ||Δ|| = {norm!r}). The "
+                f"{axes[j]} (index {j}) of {delta_name} is {float(delta[j])!r} "
+                f"(|Δ_{axes[j]}| <= {ORIGINAL_REFUSE_REL}·||Δ|| with ||Δ|| = {norm!r}). The "
                 "original DMP scales the forcing term by diag(Δ), so a coordinate without a "
                 "start-goal difference has no forcing term to learn (Koutras & Doulgeri 2020, "
                 "section III). Use formulation='global', which scales by the whole vector."
@@ -56,7 +57,7 @@ def _check_original(delta: np.ndarray, what: str, delta_name: str) -> list[str]:
         if dj < ORIGINAL_WARN_REL * norm:
             ratio = norm / dj
             warnings.append(
-                f"formulation='original': coordinate {_AXES[j]} (index {j}) of the {what} "
+                f"formulation='original': coordinate {axes[j]} (index {j}) of the {what} "
                 f"{delta_name} is only {dj / norm:.3g} of ||Δ||, so its learned forcing term is "
                 f"amplified {ratio:.3g}x by diag(Δ)^-1 and will be scaled erratically for new "
                 "goals; consider formulation='global'."

@@ -1,8 +1,67 @@
 //! Canonical phase, Gaussian kernels and the forcing term (SPEC 2).
 
-use nalgebra::{Matrix3x2, Vector3};
+use nalgebra::Dim;
 
 use crate::constants::KERNEL_NEGLIGIBLE;
+use crate::linalg::{Alloc, Columns, DefaultAllocator, Vector};
+
+/// Where the walk over the non-negligible kernels puts `Ψ̃_i`: the weighted sums it forms.
+trait Accumulate {
+    /// Starts over (the walk restarts from another kernel).
+    fn reset(&mut self);
+    /// Adds kernel `i` with activation `psi`.
+    fn add(&mut self, i: usize, psi: f64);
+}
+
+/// `Σ_i w_i Ψ̃_i` into `out`.
+struct Sum<'a, D: Dim>
+where
+    DefaultAllocator: Alloc<D>,
+{
+    weights: &'a Columns<D>,
+    out: &'a mut Vector<D>,
+}
+
+impl<D: Dim> Accumulate for Sum<'_, D>
+where
+    DefaultAllocator: Alloc<D>,
+{
+    #[inline]
+    fn reset(&mut self) {
+        self.out.fill(0.0);
+    }
+    #[inline]
+    fn add(&mut self, i: usize, psi: f64) {
+        self.out.axpy(psi, &self.weights.column(i), 1.0);
+    }
+}
+
+/// Two weighted sums over the same activations.
+struct PairSum<'a, D: Dim>
+where
+    DefaultAllocator: Alloc<D>,
+{
+    wa: &'a Columns<D>,
+    wb: &'a Columns<D>,
+    a: &'a mut Vector<D>,
+    b: &'a mut Vector<D>,
+}
+
+impl<D: Dim> Accumulate for PairSum<'_, D>
+where
+    DefaultAllocator: Alloc<D>,
+{
+    #[inline]
+    fn reset(&mut self) {
+        self.a.fill(0.0);
+        self.b.fill(0.0);
+    }
+    #[inline]
+    fn add(&mut self, i: usize, psi: f64) {
+        self.a.axpy(psi, &self.wa.column(i), 1.0);
+        self.b.axpy(psi, &self.wb.column(i), 1.0);
+    }
+}
 
 /// `−ln(KERNEL_NEGLIGIBLE)`: a kernel whose exponent exceeds the smallest one by more than this
 /// has `Ψ̃_i < 1e-16` and may be skipped (SPEC 2).
@@ -72,18 +131,21 @@ impl Basis {
         }
     }
 
-    /// Forcing term `F(x) = x Σ_i w_i Ψ̃_i / Σ_i Ψ̃_i` (eq. 2, SPEC 2), every kernel evaluated:
-    /// the plain statement, kept as the reference for [`Basis::forcing`].
-    pub fn forcing_full(&self, weights: &[Vector3<f64>], x: f64) -> Vector3<f64> {
+    /// Forcing term `F(x) = x Σ_i w_i Ψ̃_i / Σ_i Ψ̃_i` (eq. 2, SPEC 2) into `out`, every kernel
+    /// evaluated: the plain statement, kept as the reference for [`Basis::forcing_into`].
+    pub fn forcing_full<D: Dim>(&self, weights: &Columns<D>, x: f64, out: &mut Vector<D>)
+    where
+        DefaultAllocator: Alloc<D>,
+    {
         let m = self.shift(x);
-        let mut num = Vector3::zeros();
+        out.fill(0.0);
         let mut den = 0.0;
-        for ((w, c), h) in weights.iter().zip(&self.centers).zip(&self.widths) {
+        for (i, (c, h)) in self.centers.iter().zip(&self.widths).enumerate() {
             let psi = (-h * (x - c) * (x - c) + m).exp();
-            num += w * psi;
+            out.axpy(psi, &weights.column(i), 1.0);
             den += psi;
         }
-        num * (x / den)
+        *out *= x / den;
     }
 
     #[inline]
@@ -136,35 +198,37 @@ impl Basis {
 
     /// Walks the kernels that are not negligible at `x` (`Ψ̃_i ≥ 1e-16`; SPEC 2 allows dropping
     /// the rest): out from the nearest kernel while the exponent stays within `−ln 1e-16` of
-    /// the smallest, summing `w(i)·Ψ̃_i`. Returns that sum and `Σ Ψ̃_i`. `hint` is the nearest
-    /// kernel of the previous call and is updated.
+    /// the smallest, calling `acc.add(i, Ψ̃_i)`. Returns `Σ Ψ̃_i`. `hint` is the nearest kernel
+    /// of the previous call and is updated.
     #[inline]
-    fn walk<T>(&self, x: f64, hint: &mut usize, zero: T, w: impl Fn(usize) -> T) -> (T, f64)
-    where
-        T: Copy + std::ops::AddAssign + std::ops::Mul<f64, Output = T>,
-    {
+    fn walk(&self, x: f64, hint: &mut usize, acc: &mut impl Accumulate) -> f64 {
         let (i0, m) = self.nearest(x, *hint);
-        if let Some(r) = self.walk_from(x, i0, m, &w) {
+        if let Some(den) = self.walk_from(x, i0, m, acc) {
             *hint = i0;
-            return r;
+            return den;
         }
         // The descent stopped on a plateau of equal exponents that is not the minimum (only at
         // extreme widths, where the exponents round to equal values): take the exact minimum,
         // from which no smaller exponent can show up.
         let (i0, m) = self.exact_nearest(x);
         *hint = i0;
-        self.walk_from(x, i0, m, &w).unwrap_or((zero, 1.0))
+        acc.reset();
+        match self.walk_from(x, i0, m, acc) {
+            Some(den) => den,
+            None => {
+                acc.reset();
+                1.0
+            }
+        }
     }
 
     /// The walk from kernel `i0` with exponent `m`; `None` if a smaller exponent than `m` shows
     /// up (then `m` was not the minimum and `Ψ̃` would exceed 1, possibly overflow).
     #[inline]
-    fn walk_from<T>(&self, x: f64, i0: usize, m: f64, w: &impl Fn(usize) -> T) -> Option<(T, f64)>
-    where
-        T: Copy + std::ops::AddAssign + std::ops::Mul<f64, Output = T>,
-    {
+    fn walk_from(&self, x: f64, i0: usize, m: f64, acc: &mut impl Accumulate) -> Option<f64> {
         let cut = m + negligible_exponent();
-        let mut num = w(i0);
+        acc.reset();
+        acc.add(i0, 1.0);
         let mut den = 1.0;
         for i in (0..i0).rev() {
             let e = self.exponent(i, x);
@@ -175,7 +239,7 @@ impl Basis {
                 return None;
             }
             let psi = (m - e).exp();
-            num += w(i) * psi;
+            acc.add(i, psi);
             den += psi;
         }
         for i in i0 + 1..self.centers.len() {
@@ -187,10 +251,10 @@ impl Basis {
                 return None;
             }
             let psi = (m - e).exp();
-            num += w(i) * psi;
+            acc.add(i, psi);
             den += psi;
         }
-        Some((num, den))
+        Some(den)
     }
 
     /// The kernel with the smallest exponent, by a full scan.
@@ -200,41 +264,54 @@ impl Basis {
             .fold((0, f64::INFINITY), |a, b| if b.1 < a.1 { b } else { a })
     }
 
-    /// Forcing term `F(x)` (eq. 2, SPEC 2) over the non-negligible kernels (see `walk`).
-    /// Allocation-free; agrees with [`Basis::forcing_full`] to ~1e-16 relative (tested).
+    /// Forcing term `F(x)` (eq. 2, SPEC 2) into `out`, over the non-negligible kernels (see
+    /// `walk`). Allocation-free; agrees with [`Basis::forcing_full`] to ~1e-16 relative (tested).
     #[inline]
-    pub fn forcing_hinted(
+    pub fn forcing_into<D: Dim>(
         &self,
-        weights: &[Vector3<f64>],
+        weights: &Columns<D>,
         x: f64,
         hint: &mut usize,
-    ) -> Vector3<f64> {
-        let (num, den) = self.walk(x, hint, Vector3::zeros(), |i| weights[i]);
-        num * (x / den)
+        out: &mut Vector<D>,
+    ) where
+        DefaultAllocator: Alloc<D>,
+    {
+        let den = self.walk(x, hint, &mut Sum { weights, out });
+        *out *= x / den;
     }
 
     /// Two forcing terms on the same kernels and phase (a Cartesian DMP's position and
     /// orientation share both): the activations are computed once.
     #[inline]
-    pub fn forcing_pair(
+    pub fn forcing_pair_into<D: Dim>(
         &self,
-        wa: &[Vector3<f64>],
-        wb: &[Vector3<f64>],
+        weights: (&Columns<D>, &Columns<D>),
         x: f64,
         hint: &mut usize,
-    ) -> (Vector3<f64>, Vector3<f64>) {
-        let (num, den) = self.walk(x, hint, Matrix3x2::zeros(), |i| {
-            Matrix3x2::from_columns(&[wa[i], wb[i]])
-        });
-        let s = x / den;
-        (num.column(0) * s, num.column(1) * s)
+        out: (&mut Vector<D>, &mut Vector<D>),
+    ) where
+        DefaultAllocator: Alloc<D>,
+    {
+        let (a, b) = out;
+        let mut acc = PairSum {
+            wa: weights.0,
+            wb: weights.1,
+            a,
+            b,
+        };
+        let s = x / self.walk(x, hint, &mut acc);
+        *acc.a *= s;
+        *acc.b *= s;
     }
 
-    /// [`Basis::forcing_hinted`] without history.
+    /// [`Basis::forcing_into`] without history.
     #[inline]
-    pub fn forcing(&self, weights: &[Vector3<f64>], x: f64) -> Vector3<f64> {
+    pub fn forcing<D: Dim>(&self, weights: &Columns<D>, x: f64, out: &mut Vector<D>)
+    where
+        DefaultAllocator: Alloc<D>,
+    {
         let mut hint = self.guess(x);
-        self.forcing_hinted(weights, x, &mut hint)
+        self.forcing_into(weights, x, &mut hint, out)
     }
 
     /// For each kernel, the range of samples `k` (phases `x_k`, strictly decreasing) where
@@ -302,6 +379,7 @@ mod tests {
 
     #[test]
     fn truncated_sum_matches_full_sum() {
+        use nalgebra::{Vector3, U3};
         for &(n, alpha_x, ratio, kappa) in &[
             (100, 4.61, 1.0, 1.0),
             (10, 4.61, 1.0, 0.3),
@@ -310,19 +388,19 @@ mod tests {
             (300, 4.61, 1.3, 0.7),
         ] {
             let b = Basis::new(n, alpha_x, ratio, kappa);
-            let w: Vec<Vector3<f64>> = (0..n)
-                .map(|i| {
-                    let s = i as f64;
-                    Vector3::new((0.7 * s).sin() * 1e3, (0.3 * s).cos() - 5.0, s)
-                })
-                .collect();
-            let wmax = w.iter().map(|v| v.norm()).fold(0.0, f64::max);
+            let w = Columns::<U3>::from_fn(n, |j, i| {
+                let s = i as f64;
+                [(0.7 * s).sin() * 1e3, (0.3 * s).cos() - 5.0, s][j]
+            });
+            let wmax = w.column_iter().map(|v| v.norm()).fold(0.0, f64::max);
             let mut hint = 0;
+            let (mut full, mut fast, mut cold) =
+                (Vector3::zeros(), Vector3::zeros(), Vector3::zeros());
             for k in 0..=5000 {
                 let x = (-(alpha_x * 1.6) * k as f64 / 5000.0).exp();
-                let full = b.forcing_full(&w, x);
-                let fast = b.forcing_hinted(&w, x, &mut hint);
-                let cold = b.forcing(&w, x);
+                b.forcing_full(&w, x, &mut full);
+                b.forcing_into(&w, x, &mut hint, &mut fast);
+                b.forcing(&w, x, &mut cold);
                 let tol = TRUNCATION_RTOL * x * wmax;
                 assert!((full - fast).norm() <= tol, "n={n} x={x}");
                 assert!((full - cold).norm() <= tol, "n={n} x={x}");
@@ -332,12 +410,14 @@ mod tests {
 
     #[test]
     fn forcing_is_finite_far_from_every_kernel() {
+        use nalgebra::{Vector3, U3};
         // Without the shift every Ψ_i underflows at x = 0 for narrow kernels and F would be 0/0.
         let b = Basis::new(100, 4.61, 1.0, 0.2);
-        let w = vec![Vector3::new(1.0, 2.0, 3.0); 100];
-        let f = b.forcing(&w, 1e-300);
+        let w = Columns::<U3>::from_fn(100, |j, _| [1.0, 2.0, 3.0][j]);
+        let mut f = Vector3::zeros();
+        b.forcing(&w, 1e-300, &mut f);
         assert!(f.iter().all(|v| v.is_finite()));
-        let f1 = b.forcing(&w, 0.5);
-        assert!((f1 - Vector3::new(0.5, 1.0, 1.5)).norm() < 1e-12);
+        b.forcing(&w, 0.5, &mut f);
+        assert!((f - Vector3::new(0.5, 1.0, 1.5)).norm() < 1e-12);
     }
 }

@@ -3,15 +3,16 @@
 
 use nalgebra::Vector3;
 
+use crate::config::DmpConfig;
 use crate::error::{DmpError, Result};
-use crate::formulation::ExecOptions;
-use crate::formulation::Integrator;
+use crate::execution::{check_finite_output, check_output_memory, grid, write_point};
 use crate::interrupt::Ticker;
 use crate::memory;
+use crate::options::{ExecOptions, Integrator};
 use crate::orientation::{OrientationDmp, OrientationRunner, OrientationTrajectory};
-use crate::position::{PositionDmp, PositionRunner, PositionTrajectory};
+use crate::point::{PositionDmp, PositionRunner, Trajectory};
 use crate::rotation::RotationSpec;
-use crate::system::{check_finite_output, check_fit_memory, check_output_memory, DmpConfig};
+use crate::system::{check_fit_memory, overflow_in_step};
 
 /// Above this many demonstration samples the two parts are fitted one after the other on the
 /// calling thread, where the fit can be interrupted (each part's kernel loop still uses every
@@ -36,17 +37,21 @@ impl CartesianDmp {
         }
     }
 
-    /// Fits both parts to `t_k, y_k, Q_k` (SPEC 6). Both fits succeed or nothing changes.
+    /// Fits both parts to `t_k, y_k, Q_k` (SPEC 6): `y` is `(T, 3)` row-major. Both fits
+    /// succeed or nothing changes.
+    ///
+    /// # Errors
+    /// Those of [`PositionDmp::fit`](crate::Dmp::fit) and [`OrientationDmp::fit`].
     pub fn fit(
         &mut self,
         t: &[f64],
-        y: &[Vector3<f64>],
+        y: &[f64],
         q: &[[f64; 4]],
-        y_dot: Option<&[Vector3<f64>]>,
-        y_ddot: Option<&[Vector3<f64>]>,
+        y_dot: Option<&[f64]>,
+        y_ddot: Option<&[f64]>,
         tau_demo: Option<f64>,
     ) -> Result<Vec<String>> {
-        check_fit_memory(self.position.config(), t.len(), 2)?;
+        check_fit_memory(self.position.config(), t.len(), 3, 2)?;
         let mut pos = self.position.clone();
         let mut ori = self.orientation.clone();
         // The two fits are independent: run them on two cores.
@@ -77,45 +82,42 @@ impl CartesianDmp {
 
     /// Both trajectories on one time grid. `opts.rotation` is the position's R_g mode,
     /// `ori_rotation` the orientation's (SPEC 5). The two parts share the phase and the kernel
-    /// activations, computed once per step (see [`step_pair`]).
+    /// activations, computed once per step.
+    ///
+    /// # Errors
+    /// Those of the two parts' rollouts.
     #[allow(clippy::too_many_arguments)]
     pub fn rollout(
         &self,
-        start: &Vector3<f64>,
-        goal: &Vector3<f64>,
+        start: &[f64],
+        goal: &[f64],
         q0: [f64; 4],
         qg: [f64; 4],
         dt: f64,
         duration: Option<f64>,
         opts: &ExecOptions,
         ori_rotation: &RotationSpec,
-    ) -> Result<(PositionTrajectory, OrientationTrajectory)> {
+    ) -> Result<(Trajectory, OrientationTrajectory)> {
         self.check_fitted()?;
         let fit = self.position.require_fit()?;
-        let (tau, steps) = self.position.grid(fit, dt, duration, opts)?;
+        let (tau, steps) = grid(&fit.sys, dt, duration, opts)?;
         let mut run = self.start(start, goal, q0, qg, opts, ori_rotation)?;
         let n = steps + 1;
-        // position 9 and orientation 13 values per sample; time and phase for each part
+        // position 9 and orientation 13 values per sample; time and phase of each part
         check_output_memory(1, n, 22, 4)?;
-        let mut p = PositionTrajectory {
+        let mut p = Trajectory {
+            dims: 3,
             t: memory::time_grid(n, dt)?,
             pos: memory::zeros(3 * n)?,
             vel: memory::zeros(3 * n)?,
             acc: memory::zeros(3 * n)?,
             phase: memory::zeros(n)?,
         };
-        let mut o = OrientationTrajectory {
-            t: memory::time_grid(n, dt)?,
-            quat: memory::zeros(4 * n)?,
-            omega: memory::zeros(3 * n)?,
-            omega_dot: memory::zeros(3 * n)?,
-            phase: memory::zeros(n)?,
-            error: memory::zeros(3 * n)?,
-        };
+        let mut o = OrientationTrajectory::zeros(n, 1, dt, true)?;
         let mut ticker = Ticker::new();
         for k in 0..n {
-            let (ps, os) = (&run.position.state, &run.orientation.state);
-            crate::position::write_sample(ps, tau, k, &mut p.pos, &mut p.vel, &mut p.acc);
+            let (ps, os) = (&run.position.exec.state, &run.orientation.exec.state);
+            write_point(ps, tau, k, &mut p.pos, &mut p.vel, &mut p.acc);
             crate::orientation::write_sample(
                 os,
                 run.orientation.goal,
@@ -127,12 +129,12 @@ impl CartesianDmp {
                 &mut o.error,
             );
             p.phase[k] = ps.x;
-            o.phase[k] = os.x;
             if k < steps {
                 ticker.tick(k)?;
                 step_pair(&mut run, dt);
             }
         }
+        o.phase.copy_from_slice(&p.phase);
         check_finite_output(&[(&p.pos, 3), (&p.vel, 3), (&p.acc, 3)], dt)?;
         let arrays = [
             (&o.quat[..], 4),
@@ -145,10 +147,13 @@ impl CartesianDmp {
     }
 
     /// A runner stepping both parts together.
+    ///
+    /// # Errors
+    /// Those of the two parts' `start`.
     pub fn start(
         &self,
-        start: &Vector3<f64>,
-        goal: &Vector3<f64>,
+        start: &[f64],
+        goal: &[f64],
         q0: [f64; 4],
         qg: [f64; 4],
         opts: &ExecOptions,
@@ -156,8 +161,8 @@ impl CartesianDmp {
     ) -> Result<CartesianRunner> {
         self.check_fitted()?;
         let o_opts = ExecOptions {
-            rotation: *ori_rotation,
-            ..*opts
+            rotation: ori_rotation.clone(),
+            ..opts.clone()
         };
         Ok(CartesianRunner {
             position: self.position.start(start, goal, opts)?,
@@ -171,25 +176,46 @@ impl CartesianDmp {
 /// same values as stepping the two runners separately.
 #[inline]
 fn step_pair(run: &mut CartesianRunner, dt: f64) {
-    let (p, o) = (&mut run.position, &mut run.orientation);
-    let (ps, os) = (&p.fit.sys, &o.fit.sys);
+    let (p, o) = (&mut run.position.exec, &mut run.orientation.exec);
+    let (ps, os) = (&p.sys, &o.sys);
     let tau = p.tau;
     let (x1, xh) = ps.step_phases(p.state.x, dt, tau);
     let mut hint = p.state.hint;
-    let (fhp, fho) = match p.integrator {
-        Integrator::Euler => (Vector3::zeros(), Vector3::zeros()),
-        Integrator::Rk4 => ps
-            .basis
-            .forcing_pair(&ps.weights, &os.weights, xh, &mut hint),
-    };
-    let (f1p, f1o) = ps
-        .basis
-        .forcing_pair(&ps.weights, &os.weights, x1, &mut hint);
+    if p.integrator == Integrator::Rk4 {
+        ps.basis.forcing_pair_into(
+            (&ps.weights, &os.weights),
+            xh,
+            &mut hint,
+            (&mut p.scratch.fh, &mut o.scratch.fh),
+        );
+    }
+    ps.basis.forcing_pair_into(
+        (&ps.weights, &os.weights),
+        x1,
+        &mut hint,
+        (&mut p.scratch.f1, &mut o.scratch.f1),
+    );
     p.state.hint = hint;
     o.state.hint = hint;
     let h = dt / tau;
-    ps.advance(&p.law, p.integrator, &mut p.state, h, (x1, f1p), (xh, fhp));
-    os.advance(&o.law, o.integrator, &mut o.state, h, (x1, f1o), (xh, fho));
+    ps.advance(
+        &p.law,
+        p.integrator,
+        &mut p.state,
+        &mut p.scratch,
+        h,
+        x1,
+        xh,
+    );
+    os.advance(
+        &o.law,
+        o.integrator,
+        &mut o.state,
+        &mut o.scratch,
+        h,
+        x1,
+        xh,
+    );
     p.time += dt;
     o.time += dt;
 }
@@ -208,27 +234,29 @@ impl CartesianRunner {
     /// the state is unchanged.
     #[inline]
     pub fn step(&mut self, dt: f64) -> Result<()> {
-        self.position.check_dt(dt)?;
-        let (p, o) = (self.position.state, self.orientation.state);
-        let time = self.position.time;
+        self.position.exec.check_dt(dt)?;
+        // 3-D states are plain values: copying them does not allocate
+        let (p, o) = (
+            self.position.exec.state.clone(),
+            self.orientation.exec.state.clone(),
+        );
+        let time = self.position.exec.time;
         step_pair(self, dt);
-        if self.position.state.is_finite() && self.orientation.state.is_finite() {
+        if self.position.exec.state.is_finite() && self.orientation.exec.state.is_finite() {
             return Ok(());
         }
-        self.position.state = p;
-        self.orientation.state = o;
-        self.position.time = time;
-        self.orientation.time = time;
-        Err(DmpError::NotFinite(
-            "the step would leave the range of floating-point numbers (the state overflows); \
-             the runner's state is unchanged: check the units of the start, goal and model, and \
-             tau"
-            .into(),
-        ))
+        self.position.exec.state = p;
+        self.orientation.exec.state = o;
+        self.position.exec.time = time;
+        self.orientation.exec.time = time;
+        Err(overflow_in_step())
     }
 
     /// Changes both goals; on error nothing changes.
-    pub fn set_goal(&mut self, goal: &Vector3<f64>, qg: [f64; 4]) -> Result<()> {
+    ///
+    /// # Errors
+    /// Those of the two parts' `set_goal`.
+    pub fn set_goal(&mut self, goal: &[f64], qg: [f64; 4]) -> Result<()> {
         let mut p = self.position.clone();
         p.set_goal(goal)?;
         self.orientation.set_goal(qg)?;
@@ -245,5 +273,10 @@ impl CartesianRunner {
         self.orientation.write_state(&mut o);
         out[..9].copy_from_slice(&p[..9]);
         out[9..20].copy_from_slice(&o);
+    }
+
+    /// The position part's current position (a convenience for `position.pos()`).
+    pub fn pos(&self) -> Vector3<f64> {
+        *self.position.pos()
     }
 }

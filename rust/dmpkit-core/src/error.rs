@@ -9,23 +9,37 @@ pub enum DmpError {
     /// A scalar parameter outside its admissible range.
     #[error("{name} must be {requirement}, got {value}")]
     InvalidParameter {
+        /// The parameter.
         name: &'static str,
+        /// What it must be.
         requirement: &'static str,
+        /// What it was.
         value: String,
     },
     /// An array argument with wrong length, non-finite values, unsorted times, etc.
     #[error("{name}: {reason}")]
-    InvalidInput { name: &'static str, reason: String },
+    InvalidInput {
+        /// The argument.
+        name: &'static str,
+        /// What is wrong with it and what to do.
+        reason: String,
+    },
     /// An unknown option string.
     #[error("{name} must be one of {allowed}, got {value}")]
     UnknownOption {
+        /// The option.
         name: &'static str,
+        /// The accepted spellings.
         allowed: &'static str,
+        /// What was given (cut to a readable length).
         value: String,
     },
     /// A model used before `fit`.
     #[error("the {what} is not fitted: call fit(...) with a demonstration first")]
-    NotFitted { what: &'static str },
+    NotFitted {
+        /// The kind of model.
+        what: &'static str,
+    },
     /// A demonstration the chosen formulation cannot encode (SPEC 6).
     #[error("{0}")]
     NotEncodable(String),
@@ -43,14 +57,21 @@ pub enum DmpError {
         show_bytes(*limit as u128)
     )]
     TooLarge {
+        /// The call and its sizes.
         what: String,
+        /// The bytes it needs.
         bytes: u128,
+        /// The limit in force.
         limit: u64,
+        /// What to do instead.
         hint: String,
     },
     /// The allocator refused memory within the limit (the machine is short of memory).
     #[error("out of memory: could not allocate {}", show_bytes(*bytes))]
-    OutOfMemory { bytes: u128 },
+    OutOfMemory {
+        /// The bytes that could not be allocated.
+        bytes: u128,
+    },
     /// The caller asked a long call to stop (Ctrl-C from Python).
     #[error("interrupted")]
     Interrupted,

@@ -1,39 +1,14 @@
-//! The three formulations and the options of an execution, and the laws of SPEC 3–4 in the one
-//! form the integrator needs.
+//! The three formulations: what each refuses to encode, its training targets, and its law in the
+//! one form the integrator needs (SPEC 3, 4, 6, 10). Every `match` on the formulation lives here.
 
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::Dim;
 
+use crate::config::Gains;
+use crate::constants::{GLOBAL_REFUSE_REL, ORIGINAL_REFUSE_REL, ORIGINAL_WARN_REL};
 use crate::error::{DmpError, Result};
-
-macro_rules! string_enum {
-    ($(#[$m:meta])* $name:ident, $what:literal, { $($(#[$vm:meta])* $var:ident => $s:literal),+ $(,)? }) => {
-        $(#[$m])*
-        #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-        pub enum $name { $($(#[$vm])* $var),+ }
-
-        impl $name {
-            /// Every accepted spelling, in order.
-            pub const NAMES: &'static [&'static str] = &[$($s),+];
-
-            /// The option's spelling.
-            pub fn name(self) -> &'static str {
-                match self { $($name::$var => $s),+ }
-            }
-
-            /// Parses the spelling used by the Python API.
-            pub fn parse(s: &str) -> Result<Self> {
-                match s {
-                    $($s => Ok($name::$var),)+
-                    _ => Err(DmpError::UnknownOption {
-                        name: $what,
-                        allowed: concat!($("'", $s, "' "),+),
-                        value: crate::error::show_text(s),
-                    }),
-                }
-            }
-        }
-    };
-}
+use crate::linalg::{scaled_norm, Alloc, Columns, DefaultAllocator, Matrix, Vector};
+use crate::options::string_enum;
+use crate::rotation::RotationSpec;
 
 string_enum!(
     /// Which transformation system (SPEC 3–4).
@@ -47,124 +22,236 @@ string_enum!(
     }
 );
 
-string_enum!(
-    /// How weights are computed (SPEC 6).
-    TrainMethod, "train", {
-        /// Locally weighted regression, per kernel (the paper's).
-        Lwr => "lwr",
-        /// Least squares over the normalised basis, optional ridge.
-        Ls => "ls",
-    }
-);
-
-string_enum!(
-    /// Time integration of `(y, z)` (SPEC 7).
-    Integrator, "integrator", {
-        /// Forward Euler.
-        Euler => "euler",
-        /// Classic fourth-order Runge–Kutta with the phase exact at the stage times.
-        Rk4 => "rk4",
-    }
-);
-
-string_enum!(
-    /// Which way an orientation execution turns (SPEC 7).
-    Branch, "branch", {
-        /// Short way when the demo turned at most half a turn, long way otherwise.
-        Demo => "demo",
-        /// Always the shortest rotation.
-        Short => "short",
-        /// Always the long way round.
-        Long => "long",
-    }
-);
-
-string_enum!(
-    /// The initial scaled velocity `z₀` (SPEC 7).
-    InitialVelocity, "initial_velocity", {
-        /// `z₀ = 0`.
-        Zero => "zero",
-        /// The demo's initial velocity mapped by the formulation, `z₀ = M τ_d ẏ_d(t₀)`.
-        Demo => "demo",
-    }
-);
-
-/// DMP gains shared by every formulation.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Gains {
-    /// α_z > 0.
-    pub alpha_z: f64,
-    /// β_z > 0.
-    pub beta_z: f64,
+/// What a formulation needs to turn `f_k` into targets `F_d,k` (SPEC 6), in the shared
+/// goal-centred form: `original` divides by `scale` coordinate-wise, `bio` computes
+/// `f/(α_zβ_z) + offset·x`, `global` takes `f`.
+pub struct TargetMap<D: Dim>
+where
+    DefaultAllocator: Alloc<D>,
+{
+    /// `g_d − y₀,d` (position) or `e_Q,0,d` (orientation): the divisor of `original`.
+    pub scale: Vector<D>,
+    /// `g_d − y₀,d` (position) or `−e_Q,0,d` (orientation): the `x` term of `bio`.
+    pub offset: Vector<D>,
+    /// `Δ` whose norm `global` compares with the demo's extent.
+    pub delta: Vector<D>,
 }
 
-/// One of the six laws of SPEC 3–4, fixed at the start of an execution, in the form
+/// A coordinate in messages: `x`, `y`, `z` for 3-D systems, the index otherwise.
+fn coordinate(j: usize, dims: usize) -> String {
+    match (dims, j) {
+        (3, 0) => "x (index 0)".into(),
+        (3, 1) => "y (index 1)".into(),
+        (3, 2) => "z (index 2)".into(),
+        _ => format!("{j}"),
+    }
+}
+
+impl Formulation {
+    /// Checks that the formulation can encode the demonstration (SPEC 6) and returns warnings.
+    /// `extent` is `max_k ‖y_k − y₀,d‖`; `what` names the quantity in messages.
+    pub fn check_encodable<D: Dim>(
+        self,
+        map: &TargetMap<D>,
+        extent: f64,
+        what: &str,
+    ) -> Result<Vec<String>>
+    where
+        DefaultAllocator: Alloc<D>,
+    {
+        let mut warnings = Vec::new();
+        match self {
+            Formulation::Original => {
+                let norm = scaled_norm(map.scale.as_slice());
+                let dims = map.scale.len();
+                for j in 0..dims {
+                    let d = map.scale[j].abs();
+                    let axis = coordinate(j, dims);
+                    if d <= ORIGINAL_REFUSE_REL * norm {
+                        return Err(DmpError::NotEncodable(format!(
+                            "formulation 'original' cannot encode this demonstration: the {what} \
+                             start-goal difference has coordinate {axis} = {:.3e}, {:.1e} of its \
+                             norm {norm:.3e}; 'original' scales that coordinate's forcing term \
+                             by this difference (paper, section III), so its shape cannot be \
+                             learned; use formulation='global' (or 'bio')",
+                            map.scale[j],
+                            if norm > 0.0 { d / norm } else { 0.0 },
+                        )));
+                    }
+                    if d < ORIGINAL_WARN_REL * norm {
+                        warnings.push(format!(
+                            "formulation 'original': {what} coordinate {axis} differs by only \
+                             {:.1e} of the start-goal distance; its forcing term is amplified \
+                             {:.0}x and new goals will distort the shape; consider \
+                             formulation='global'",
+                            d / norm,
+                            norm / d
+                        ));
+                    }
+                }
+            }
+            Formulation::Bio => {}
+            Formulation::Global => {
+                let norm = scaled_norm(map.delta.as_slice());
+                if norm <= GLOBAL_REFUSE_REL * extent {
+                    return Err(DmpError::NotEncodable(format!(
+                        "formulation 'global' cannot encode this demonstration: its {what} ends \
+                         where it starts (|goal - start| = {norm:e}, the motion spans \
+                         {extent:e}), so the direction n_d that R_g rotates is undefined (eq. \
+                         13); record a demo whose start and goal differ, or use \
+                         formulation='bio'"
+                    )));
+                }
+            }
+        }
+        Ok(warnings)
+    }
+
+    /// Turns `f` (one column per sample) into the forcing targets `F_d` in place (SPEC 6), with
+    /// the phase `x_k` of each sample. Call after [`Formulation::check_encodable`].
+    pub fn targets<D: Dim>(self, f: &mut Columns<D>, x: &[f64], map: &TargetMap<D>, ab: f64)
+    where
+        DefaultAllocator: Alloc<D>,
+    {
+        match self {
+            Formulation::Original => {
+                for mut col in f.column_iter_mut() {
+                    col.component_div_assign(&map.scale);
+                }
+            }
+            Formulation::Bio => {
+                for (mut col, &xk) in f.column_iter_mut().zip(x) {
+                    for (c, o) in col.iter_mut().zip(map.offset.iter()) {
+                        *c = *c / ab + o * xk;
+                    }
+                }
+            }
+            Formulation::Global => {}
+        }
+    }
+
+    /// The law of SPEC 3–4 (SPEC 10 in any dimension) for an execution, fixed at its start
+    /// (SPEC 7). `new` and `demo` are the start-to-goal vectors of the execution and of the
+    /// demonstration (position `g − y₀`, `g_d − y₀,d`; orientation `e_Q,0`, `e_Q,0,d`):
+    /// `original` scales by `diag(new)`, `global` by `s_g R_g` with `R_g` taking `demo/‖demo‖`
+    /// to `new/‖new‖`. `bio_sign·new` is bio's start offset: `−(g − y₀)` for position and
+    /// `+e_Q,0` for orientation, whose coordinate is the error `e_Q = −(y − g)`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn law<D: Dim>(
+        self,
+        gains: Gains,
+        goal: Vector<D>,
+        new: &Vector<D>,
+        demo: &Vector<D>,
+        bio_sign: f64,
+        rotation: &RotationSpec,
+        plane_normal: Option<&nalgebra::Vector3<f64>>,
+        what: &str,
+    ) -> Result<Law<D>>
+    where
+        DefaultAllocator: Alloc<D>,
+    {
+        let ab = gains.alpha_z * gains.beta_z;
+        let (d, _) = goal.shape_generic();
+        let zero = crate::linalg::zeros(d);
+        Ok(match self {
+            Formulation::Original => Law {
+                goal,
+                m: Matrix::<D>::from_diagonal(new),
+                b: zero,
+                z0_map: diag_ratio(new, demo),
+            },
+            Formulation::Bio => Law {
+                goal,
+                m: Matrix::<D>::identity_generic(d, d) * ab,
+                b: new * (bio_sign * ab),
+                z0_map: Matrix::<D>::identity_generic(d, d),
+            },
+            Formulation::Global => {
+                let (nd, n) = (scaled_norm(demo.as_slice()), scaled_norm(new.as_slice()));
+                check_global_execution(n, nd, what)?;
+                let mut r = Matrix::<D>::identity_generic(d, d);
+                crate::rotation::scaling_rotation_into(
+                    &(demo / nd),
+                    &(new / n),
+                    rotation,
+                    plane_normal,
+                    &mut r,
+                )?;
+                let m = r * (n / nd);
+                Law {
+                    goal,
+                    z0_map: m.clone(),
+                    m,
+                    b: zero,
+                }
+            }
+        })
+    }
+}
+
+/// One of the laws of SPEC 3–4, fixed at the start of an execution, in the form
 /// `τż = α_z(β_z(goal − y) − z) + m F(x) + x b`.
 ///
 /// Orientation is written in error coordinates `y = e_Q` with `goal = 0`: then
 /// `α_z(β_z(0 − e_Q) − z) = −α_z(β_z e_Q + z)` is the table's first term (see ARCHITECTURE.md).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Law {
+#[derive(Clone, Debug, PartialEq)]
+pub struct Law<D: Dim>
+where
+    DefaultAllocator: Alloc<D>,
+{
     /// The attractor `g` (position) or `0` (orientation).
-    pub goal: Vector3<f64>,
+    pub goal: Vector<D>,
     /// `diag(g − y₀)`, `α_zβ_z I` or `s_g R_g` (orientation: `diag(e_Q,0)`, `α_zβ_z I`, `s_g R_g`).
-    pub m: Matrix3<f64>,
+    pub m: Matrix<D>,
     /// `bio`: `−α_zβ_z(g − y₀)` (orientation `α_zβ_z e_Q,0`); zero otherwise.
-    pub b: Vector3<f64>,
+    pub b: Vector<D>,
     /// The `z₀` map of SPEC 7 (`s_gR_g`, `S_g`, `I`).
-    pub z0_map: Matrix3<f64>,
+    pub z0_map: Matrix<D>,
 }
 
-impl Law {
-    /// The right-hand side `τż` for state `(y, z)` and forcing value `f = F(x)`.
+impl<D: Dim> Law<D>
+where
+    DefaultAllocator: Alloc<D>,
+{
+    /// The right-hand side `τż` into `out` for state `(y, z)` and forcing value `f = F(x)`.
+    /// Allocation-free.
     #[inline]
-    pub fn rhs(
+    pub fn rhs_into(
         &self,
         gains: Gains,
-        y: &Vector3<f64>,
-        z: &Vector3<f64>,
-        f: &Vector3<f64>,
+        y: &Vector<D>,
+        z: &Vector<D>,
+        f: &Vector<D>,
         x: f64,
-    ) -> Vector3<f64> {
-        (((self.goal - y) * gains.beta_z) - z) * gains.alpha_z + self.m * f + self.b * x
+        out: &mut Vector<D>,
+    ) {
+        out.gemv(1.0, &self.m, f, 0.0);
+        let (az, bz) = (gains.alpha_z, gains.beta_z);
+        for i in 0..out.len() {
+            out[i] = ((self.goal[i] - y[i]) * bz - z[i]) * az + out[i] + self.b[i] * x;
+        }
     }
 }
 
 /// Per-axis ratio `diag(a) diag(d)⁻¹`; an axis with `d_j = 0` (never trained, so refused by
 /// SPEC 6) maps to 0.
-pub fn diag_ratio(a: &Vector3<f64>, d: &Vector3<f64>) -> Matrix3<f64> {
-    Matrix3::from_diagonal(&Vector3::from_fn(|j, _| {
-        if d[j] == 0.0 {
-            0.0
-        } else {
-            a[j] / d[j]
-        }
-    }))
+pub fn diag_ratio<D: Dim>(a: &Vector<D>, d: &Vector<D>) -> Matrix<D>
+where
+    DefaultAllocator: Alloc<D>,
+{
+    let ratio = a.zip_map(d, |a, d| if d == 0.0 { 0.0 } else { a / d });
+    Matrix::<D>::from_diagonal(&ratio)
 }
 
-/// Options of one execution (SPEC 5, 7).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct ExecOptions {
-    /// Temporal scaling τ; `None` is the demo's τ_d.
-    pub tau: Option<f64>,
-    /// How `R_g` is chosen (used by `global` only).
-    pub rotation: crate::rotation::RotationSpec,
-    /// Euler or RK4.
-    pub integrator: Integrator,
-    /// The `z₀` rule.
-    pub initial_velocity: InitialVelocity,
-    /// Orientation only: which way to turn.
-    pub branch: Branch,
-}
-
-impl Default for ExecOptions {
-    fn default() -> Self {
-        ExecOptions {
-            tau: None,
-            rotation: crate::rotation::RotationSpec::Free,
-            integrator: Integrator::Euler,
-            initial_velocity: InitialVelocity::Zero,
-            branch: Branch::Demo,
-        }
+/// Checks an execution's `‖new‖` against the demo's for `global` (SPEC 7).
+pub fn check_global_execution(new_norm: f64, demo_norm: f64, what: &str) -> Result<()> {
+    if new_norm <= GLOBAL_REFUSE_REL * demo_norm {
+        return Err(DmpError::DegenerateExecution(format!(
+            "formulation 'global' cannot execute this {what} motion: the new goal equals the new \
+             start (distance {new_norm:e}), so s_g = 0 and the direction n that R_g targets is \
+             undefined (eq. 13); choose a goal different from the start"
+        )));
     }
+    Ok(())
 }

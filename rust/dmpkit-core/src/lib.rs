@@ -1,57 +1,79 @@
 //! # dmpkit-core
 //!
-//! Cartesian Dynamic Movement Primitives in pure Rust: the original (Ijspeert et al. 2013),
-//! biologically inspired (Hoffmann et al. 2009) and globally scaled (Koutras & Doulgeri,
-//! RO-MAN 2020) formulations, for position and unit-quaternion orientation.
+//! Dynamic Movement Primitives in pure Rust: the original (Ijspeert et al. 2013), biologically
+//! inspired (Hoffmann et al. 2009) and globally scaled (Koutras & Doulgeri, RO-MAN 2020)
+//! formulations, for points in any dimension (positions, joint angles), unit-quaternion
+//! orientation, and both together on one phase (Cartesian).
 //!
-//! The contract is the project's `SPEC.md`; section numbers in doc comments refer to it.
-//! Every public function returns [`DmpError`] instead of panicking on user input.
+//! The math is stated in the project's documentation (docs/); doc comments cite its sections
+//! and the paper's equations. Every public function returns [`DmpError`] instead of panicking on
+//! user input.
 //!
 //! ```
-//! use dmpkit_core::{DmpConfig, ExecOptions, Formulation, PositionDmp, TrainMethod};
-//! use nalgebra::Vector3;
+//! use dmpkit_core::{DmpConfig, ExecOptions, Formulation, PositionDmp};
 //!
 //! let t: Vec<f64> = (0..=500).map(|k| k as f64 * 0.002).collect();
-//! let y: Vec<Vector3<f64>> = t
+//! let y: Vec<f64> = t
 //!     .iter()
-//!     .map(|&s| {
+//!     .flat_map(|&s| {
 //!         let u = s * s * s * (10.0 - 15.0 * s + 6.0 * s * s); // minimum jerk on [0, 1]
-//!         Vector3::new(u, 0.5 * u, (std::f64::consts::PI * u).sin() * 0.2)
+//!         [u, 0.5 * u, (std::f64::consts::PI * u).sin() * 0.2]
 //!     })
-//!     .collect();
-//! let cfg = DmpConfig::new(30, 40.0, 10.0, 4.61, Formulation::Global, TrainMethod::Lwr, 0.0, 1.0)?;
+//!     .collect(); // (T, 3), row-major
+//! let cfg = DmpConfig::builder()
+//!     .n_kernels(30)
+//!     .gains(40.0, 10.0)
+//!     .formulation(Formulation::Global)
+//!     .build()?;
 //! let mut dmp = PositionDmp::new(cfg);
 //! dmp.fit(&t, &y, None, None, None)?;
-//! let traj = dmp.rollout(&Vector3::zeros(), &Vector3::new(0.0, 2.0, 1.0), 0.002, None, &ExecOptions::default())?;
+//! let traj = dmp.rollout(&[0.0, 0.0, 0.0], &[0.0, 2.0, 1.0], 0.002, None, &ExecOptions::default())?;
 //! assert_eq!(traj.t.len(), 501);
 //! # Ok::<(), dmpkit_core::DmpError>(())
 //! ```
+#![warn(missing_docs)]
 
-pub mod basis;
-pub mod cartesian;
+mod basis;
+mod cartesian;
+mod config;
 pub mod constants;
-pub mod error;
-pub mod formulation;
+mod error;
+mod execution;
+mod formulation;
 pub mod interrupt;
-pub mod least_squares;
+mod least_squares;
+mod linalg;
 pub mod memory;
-pub mod orientation;
-pub mod parallel;
-pub mod position;
-pub mod rotation;
-pub mod serde;
-pub mod so3;
-pub mod system;
-pub mod train;
+mod model_file;
+mod options;
+mod orientation;
+mod parallel;
+mod point;
+mod rotation;
+mod so3;
+mod stability;
+mod system;
+mod train;
 
+pub use basis::{decay_phase, phase_decay, Basis};
 pub use cartesian::{CartesianDmp, CartesianRunner};
+pub use config::{DmpConfig, DmpConfigBuilder, Gains};
 pub use error::{DmpError, Result};
-pub use formulation::{
-    Branch, ExecOptions, Formulation, Gains, InitialVelocity, Integrator, TrainMethod,
+pub use execution::step_count;
+pub use formulation::Formulation;
+pub use linalg::{Dim, Dyn, U3};
+pub use model_file::{
+    from_doc, from_json, to_doc, to_json, Model, ModelDoc, PartDoc, FORMAT_NAME, FORMAT_VERSION,
 };
+pub use options::{Branch, ExecOptions, InitialVelocity, Integrator, TrainMethod};
 pub use orientation::{OrientationDmp, OrientationFit, OrientationRunner, OrientationTrajectory};
-pub use position::{PositionDmp, PositionFit, PositionRunner, PositionTrajectory};
-pub use rotation::{demo_plane_normal, scaling_rotation, RotationSpec};
-pub use serde::{from_json, to_json, Model};
-pub use so3::Quat;
-pub use system::DmpConfig;
+pub use point::{
+    Dmp, DynDmp, PointFit, PositionDmp, PositionFit, PositionRunner, PositionTrajectory, Runner,
+    Trajectory,
+};
+pub use rotation::{demo_plane_normal, free_rotation_nd, scaling_rotation, RotationSpec};
+pub use so3::{
+    angular_velocity, angular_velocity_acceleration, jl, jl_inv, quat_exp, quat_log, rodrigues,
+    Quat,
+};
+pub use system::Trained;

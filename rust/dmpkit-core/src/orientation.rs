@@ -1,33 +1,32 @@
 //! Unit-quaternion orientation DMPs (SPEC 4, 6, 7), integrated in error coordinates
-//! `e_Q = 2 log(Q_g' ⊗ Q̄)`: the system of `system.rs` with goal 0.
+//! `e_Q = 2 log(Q_g' ⊗ Q̄)`: the 3-D system of `system.rs` with goal 0.
 
 use std::sync::Arc;
 
-use nalgebra::Vector3;
+use nalgebra::{Vector3, U3};
 use rayon::prelude::*;
 
+use crate::config::{check_times, DmpConfig};
 use crate::error::{DmpError, Result};
-use crate::formulation::{Branch, ExecOptions, Integrator, Law};
+use crate::execution::{check_finite_output, check_output_memory, grid, phase_grid, Execution};
+use crate::formulation::{Law, TargetMap};
 use crate::interrupt::Ticker;
 use crate::memory;
+use crate::options::{Branch, ExecOptions};
 use crate::parallel;
 use crate::rotation::RotationSpec;
 use crate::so3::{demo_error_branch, error_outputs, jl_inv, make_sign_continuous, quat_log, Quat};
-use crate::system::{
-    check_finite_output, check_fit_memory, check_output_memory, check_positive, check_stable,
-    check_step, check_times, fit_system, step_count, DemoFrame, DmpConfig, State, Trained,
-};
+use crate::system::{check_fit_memory, fit_system, DemoFrame, State, Trained};
 
 /// Values per sample of an orientation rollout: `quat` (4), `omega`, `omega_dot`, `error` (3
 /// each); `t` and `phase` are shared by a batch.
 const ORI_VALUES: usize = 13;
-use crate::train::TargetMap;
 
 /// A fitted orientation system and its demonstration's start, goal and initial error.
 #[derive(Clone, Debug, PartialEq)]
 pub struct OrientationFit {
     /// The trained 3-D system (in error coordinates).
-    pub sys: Trained,
+    pub sys: Arc<Trained<U3>>,
     /// Q₀,d (normalised, the first sample of the sign-continuous demo).
     pub start: Quat,
     /// Q_g,d (the last sample of the sign-continuous demo).
@@ -54,10 +53,15 @@ impl OrientationFit {
     }
 
     /// The law of SPEC 4 for an initial error `e_Q,0`, fixed at the start (SPEC 7).
-    pub fn law(&self, e0: &Vector3<f64>, rotation: &RotationSpec) -> Result<Law> {
-        let zero = Vector3::zeros();
-        self.sys
-            .law(zero, *e0, self.initial_error, 1.0, rotation, "orientation")
+    pub fn law(&self, e0: &Vector3<f64>, rotation: &RotationSpec) -> Result<Law<U3>> {
+        self.sys.law(
+            Vector3::zeros(),
+            e0,
+            &self.initial_error,
+            1.0,
+            rotation,
+            "orientation",
+        )
     }
 }
 
@@ -78,9 +82,36 @@ pub struct OrientationTrajectory {
     pub error: Vec<f64>,
 }
 
+impl OrientationTrajectory {
+    /// Zeroed outputs for `n` samples (time and phase only when `shared`).
+    pub(crate) fn zeros(n: usize, items: usize, dt: f64, shared: bool) -> Result<Self> {
+        let m = n * items;
+        Ok(OrientationTrajectory {
+            t: if shared {
+                memory::time_grid(n, dt)?
+            } else {
+                Vec::new()
+            },
+            quat: memory::zeros(4 * m)?,
+            omega: memory::zeros(3 * m)?,
+            omega_dot: memory::zeros(3 * m)?,
+            phase: if shared {
+                memory::zeros(n)?
+            } else {
+                Vec::new()
+            },
+            error: memory::zeros(3 * m)?,
+        })
+    }
+}
+
 /// The outputs of SPEC 7 for one state: `Q = exp(−e/2) ⊗ Q_g'`, `ω`, `ω̇` with `φ = −e`.
 #[inline]
-pub fn orientation_sample(s: &State, goal: Quat, tau: f64) -> (Quat, Vector3<f64>, Vector3<f64>) {
+pub fn orientation_sample(
+    s: &State<U3>,
+    goal: Quat,
+    tau: f64,
+) -> (Quat, Vector3<f64>, Vector3<f64>) {
     let (rel, w, wd) = error_outputs(s.y, s.z / tau, s.r / (tau * tau));
     (rel * goal, w, wd)
 }
@@ -88,7 +119,7 @@ pub fn orientation_sample(s: &State, goal: Quat, tau: f64) -> (Quat, Vector3<f64
 #[inline]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn write_sample(
-    s: &State,
+    s: &State<U3>,
     goal: Quat,
     tau: f64,
     k: usize,
@@ -135,7 +166,7 @@ impl OrientationDmp {
         }
     }
 
-    fn require_fit(&self) -> Result<&Arc<OrientationFit>> {
+    pub(crate) fn require_fit(&self) -> Result<&Arc<OrientationFit>> {
         self.fit.as_ref().ok_or(DmpError::NotFitted {
             what: "orientation DMP",
         })
@@ -143,8 +174,13 @@ impl OrientationDmp {
 
     /// Fits `t_k, Q_k` (SPEC 6): normalises, makes the demo sign-continuous, builds `e_k` on its
     /// continuous branch and trains on it. Sign flips in the input are handled, not refused.
+    /// On error the model is unchanged.
+    ///
+    /// # Errors
+    /// Bad time stamps, quaternions of the wrong count or too small a norm, a demonstration the
+    /// formulation cannot encode, a fit beyond the memory limit, an interruption.
     pub fn fit(&mut self, t: &[f64], q: &[[f64; 4]], tau_demo: Option<f64>) -> Result<Vec<String>> {
-        check_fit_memory(&self.config, t.len(), 1)?;
+        check_fit_memory(&self.config, t.len(), 3, 1)?;
         check_times(t)?;
         if q.len() != t.len() {
             return Err(DmpError::InvalidInput {
@@ -156,7 +192,7 @@ impl OrientationDmp {
                 ),
             });
         }
-        let mut qs = Vec::with_capacity(q.len());
+        let mut qs = memory::with_capacity(q.len())?;
         for (k, a) in q.iter().enumerate() {
             qs.push(
                 Quat::checked_unit(*a, "q").map_err(|e| DmpError::InvalidInput {
@@ -177,9 +213,10 @@ impl OrientationDmp {
             },
             what: "orientation",
         };
-        let (sys, warnings) = fit_system(&self.config, t, &e, None, None, tau_demo, &frame)?;
+        let curve = crate::linalg::Columns::<U3>::from_columns(&e);
+        let (sys, warnings) = fit_system(&self.config, t, &curve, None, None, tau_demo, &frame)?;
         self.fit = Some(Arc::new(OrientationFit {
-            sys,
+            sys: Arc::new(sys),
             start: qs[0],
             goal: qs[qs.len() - 1],
             initial_error: e0,
@@ -187,38 +224,34 @@ impl OrientationDmp {
         Ok(warnings)
     }
 
-    fn grid(
-        fit: &OrientationFit,
-        dt: f64,
-        duration: Option<f64>,
-        opts: &ExecOptions,
-    ) -> Result<(f64, usize)> {
-        let tau = opts.tau.unwrap_or(fit.sys.tau_demo);
-        check_positive("tau", tau)?;
-        let duration = duration.unwrap_or(fit.sys.duration_demo * tau / fit.sys.tau_demo);
-        let steps = step_count(duration, dt)?;
-        check_stable(fit.sys.gains, opts.integrator, dt, tau)?;
-        Ok((tau, steps))
-    }
-
+    /// The output goal `Q_g'` and the execution at its start state from `q0` to `qg`.
     fn prepare(
         &self,
         q0: [f64; 4],
         qg: [f64; 4],
+        tau: f64,
         opts: &ExecOptions,
-    ) -> Result<(Quat, Quat, Law, State)> {
+    ) -> Result<(Quat, Quat, Execution<U3>)> {
         let fit = self.require_fit()?;
         let q0 = Quat::checked_unit(q0, "q_start")?;
         let qg = Quat::checked_unit(qg, "q_goal")?;
         let (goal, e0) = fit.exec_frame(q0, qg, opts.branch);
         let law = fit.law(&e0, &opts.rotation)?;
-        let s0 = fit
-            .sys
-            .checked_initial_state(&law, e0, opts.initial_velocity)?;
-        Ok((q0, goal, law, s0))
+        let exec = Execution::start(
+            Arc::clone(&fit.sys),
+            law,
+            e0,
+            opts.initial_velocity,
+            tau,
+            opts.integrator,
+        )?;
+        Ok((q0, goal, exec))
     }
 
     /// The whole trajectory from `q0` to `qg` (SPEC 7).
+    ///
+    /// # Errors
+    /// As [`crate::Dmp::rollout`], and quaternions of too small a norm.
     pub fn rollout(
         &self,
         q0: [f64; 4],
@@ -228,18 +261,11 @@ impl OrientationDmp {
         opts: &ExecOptions,
     ) -> Result<OrientationTrajectory> {
         let fit = self.require_fit()?;
-        let (tau, steps) = Self::grid(fit, dt, duration, opts)?;
-        let (_, goal, law, s0) = self.prepare(q0, qg, opts)?;
+        let (tau, steps) = grid(&fit.sys, dt, duration, opts)?;
+        let (_, goal, mut exec) = self.prepare(q0, qg, tau, opts)?;
         let n = steps + 1;
         check_output_memory(1, n, ORI_VALUES, 2)?;
-        let mut out = OrientationTrajectory {
-            t: memory::time_grid(n, dt)?,
-            quat: memory::zeros(4 * n)?,
-            omega: memory::zeros(3 * n)?,
-            omega_dot: memory::zeros(3 * n)?,
-            phase: memory::zeros(n)?,
-            error: memory::zeros(3 * n)?,
-        };
+        let mut out = OrientationTrajectory::zeros(n, 1, dt, true)?;
         let OrientationTrajectory {
             quat,
             omega,
@@ -249,13 +275,9 @@ impl OrientationDmp {
             ..
         } = &mut out;
         let mut ticker = Ticker::new();
-        fit.sys.integrate(
-            &law,
-            opts.integrator,
-            s0,
-            dt,
-            tau,
+        exec.run(
             steps,
+            dt,
             |k| ticker.tick(k),
             |k, s| {
                 write_sample(s, goal, tau, k, quat, omega, omega_dot, error);
@@ -267,6 +289,9 @@ impl OrientationDmp {
     }
 
     /// Many rollouts in parallel; arrays flattened as `(B, K + 1, ·)`, `t` and `phase` shared.
+    ///
+    /// # Errors
+    /// As [`OrientationDmp::rollout`], naming the item of a refused start or goal.
     pub fn rollout_batch(
         &self,
         q0s: &[[f64; 4]],
@@ -286,36 +311,22 @@ impl OrientationDmp {
                 ),
             });
         }
-        let (tau, steps) = Self::grid(fit, dt, duration, opts)?;
+        let (tau, steps) = grid(&fit.sys, dt, duration, opts)?;
         let n = steps + 1;
         check_output_memory(q0s.len(), n, ORI_VALUES, 2)?;
-        let mut items: Vec<(Quat, Law, State)> = memory::with_capacity(q0s.len())?;
-        let prepared = q0s.iter().zip(qgs).enumerate().map(|(i, (a, b))| {
-            self.prepare(*a, *b, opts)
-                .map(|(_, g, l, s)| (g, l, s))
-                .map_err(|e| DmpError::InvalidInput {
-                    name: "q_starts/q_goals",
-                    reason: format!("item {i}: {e}"),
-                })
-        });
-        for item in prepared {
-            items.push(item?);
+        let mut items: Vec<(Quat, Execution<U3>)> = memory::with_capacity(q0s.len())?;
+        for (i, (a, b)) in q0s.iter().zip(qgs).enumerate() {
+            let (_, goal, exec) =
+                self.prepare(*a, *b, tau, opts)
+                    .map_err(|e| DmpError::InvalidInput {
+                        name: "q_starts/q_goals",
+                        reason: format!("item {i}: {e}"),
+                    })?;
+            items.push((goal, exec));
         }
         let b = items.len();
-        let mut out = OrientationTrajectory {
-            t: memory::time_grid(n, dt)?,
-            quat: memory::zeros(4 * n * b)?,
-            omega: memory::zeros(3 * n * b)?,
-            omega_dot: memory::zeros(3 * n * b)?,
-            phase: memory::zeros(n)?,
-            error: memory::zeros(3 * n * b)?,
-        };
-        let decay = crate::basis::phase_decay(fit.sys.alpha_x, dt, tau);
-        let mut x = 1.0;
-        for p in out.phase.iter_mut() {
-            *p = x;
-            x = crate::basis::decay_phase(x, decay);
-        }
+        let mut out = OrientationTrajectory::zeros(n, b, dt, true)?;
+        out.phase = phase_grid(fit.sys.alpha_x, dt, tau, n)?;
         let OrientationTrajectory {
             quat,
             omega,
@@ -323,22 +334,18 @@ impl OrientationDmp {
             error,
             ..
         } = &mut out;
-        parallel::run(b.saturating_mul(n), |stop| {
-            quat.par_chunks_mut(4 * n)
-                .zip(omega.par_chunks_mut(3 * n))
-                .zip(omega_dot.par_chunks_mut(3 * n))
-                .zip(error.par_chunks_mut(3 * n))
-                .zip(items.par_iter())
-                .enumerate()
-                .try_for_each(
-                    |(i, ((((quat, omega), omega_dot), error), (goal, law, s0)))| {
-                        fit.sys.integrate(
-                            law,
-                            opts.integrator,
-                            *s0,
-                            dt,
-                            tau,
+        if b > 0 {
+            parallel::run(b.saturating_mul(n), |stop| {
+                quat.par_chunks_mut(4 * n)
+                    .zip(omega.par_chunks_mut(3 * n))
+                    .zip(omega_dot.par_chunks_mut(3 * n))
+                    .zip(error.par_chunks_mut(3 * n))
+                    .zip(items.par_iter_mut())
+                    .enumerate()
+                    .try_for_each(|(i, ((((quat, omega), omega_dot), error), (goal, exec)))| {
+                        exec.run(
                             steps,
+                            dt,
                             |k| match k % crate::interrupt::TICK_EVERY {
                                 0 => parallel::check(stop),
                                 _ => Ok(()),
@@ -348,13 +355,16 @@ impl OrientationDmp {
                         let arrays = [(&quat[..], 4), (omega, 3), (omega_dot, 3), (error, 3)];
                         check_finite_output(&arrays, dt)
                             .map_err(|e| DmpError::NotFinite(format!("item {i}: {e}")))
-                    },
-                )
-        })??;
+                    })
+            })??;
+        }
         Ok(out)
     }
 
     /// A runner at the start state (SPEC 7).
+    ///
+    /// # Errors
+    /// As [`OrientationDmp::rollout`] (no step size yet: it is checked by each step).
     pub fn start(
         &self,
         q0: [f64; 4],
@@ -362,21 +372,15 @@ impl OrientationDmp {
         opts: &ExecOptions,
     ) -> Result<OrientationRunner> {
         let fit = self.require_fit()?;
-        let tau = opts.tau.unwrap_or(fit.sys.tau_demo);
-        check_positive("tau", tau)?;
-        let (q0, goal, law, state) = self.prepare(q0, qg, opts)?;
+        let tau = opts.tau_or(fit.sys.tau_demo)?;
+        let (q0, goal, exec) = self.prepare(q0, qg, tau, opts)?;
         Ok(OrientationRunner {
             fit: Arc::clone(fit),
-            law,
-            state,
+            exec,
             start: q0,
             goal,
-            tau,
-            integrator: opts.integrator,
-            rotation: opts.rotation,
+            rotation: opts.rotation.clone(),
             branch: opts.branch,
-            time: 0.0,
-            checked_dt: f64::NAN,
         })
     }
 }
@@ -385,44 +389,19 @@ impl OrientationDmp {
 #[derive(Clone, Debug)]
 pub struct OrientationRunner {
     pub(crate) fit: Arc<OrientationFit>,
-    pub(crate) law: Law,
-    pub(crate) state: State,
+    pub(crate) exec: Execution<U3>,
     pub(crate) start: Quat,
     pub(crate) goal: Quat,
-    pub(crate) tau: f64,
-    pub(crate) integrator: Integrator,
     pub(crate) rotation: RotationSpec,
     pub(crate) branch: Branch,
-    pub(crate) time: f64,
-    /// The last step size found stable (NaN before the first step).
-    pub(crate) checked_dt: f64,
 }
 
 impl OrientationRunner {
-    /// Checks `dt` (> 0 and a stable step, see [`check_stable`]) unless it is the step size
-    /// already checked: a control loop with a fixed period pays one comparison per step.
-    #[inline]
-    pub(crate) fn check_dt(&mut self, dt: f64) -> Result<()> {
-        let sys = &self.fit.sys;
-        check_step(
-            &mut self.checked_dt,
-            sys.gains,
-            self.integrator,
-            dt,
-            self.tau,
-        )
-    }
-
     /// Advances by `dt > 0` seconds. On error (a bad `dt`, or a step that would overflow)
     /// the state is unchanged.
     #[inline]
     pub fn step(&mut self, dt: f64) -> Result<()> {
-        self.check_dt(dt)?;
-        self.fit
-            .sys
-            .step_checked(&self.law, self.integrator, &mut self.state, dt, self.tau)?;
-        self.time += dt;
-        Ok(())
+        self.exec.step(dt)
     }
 
     /// Changes the goal with `Q` and `ω` continuous (SPEC 7 "Goal change"); the law is
@@ -436,34 +415,27 @@ impl OrientationRunner {
         let p = qg * q.conj();
         let (goal, p) = if p.w >= 0.0 { (qg, p) } else { (-qg, -p) };
         let e = quat_log(p) * 2.0;
-        let mut state = self.state;
-        state.y = e;
-        state.z = jl_inv(-e) * omega * -self.tau;
-        self.fit.sys.refresh(&law, &mut state);
-        if !state.is_finite() {
-            return Err(crate::system::overflow_at_goal());
-        }
-        self.law = law;
+        let z = jl_inv(-e) * omega * -self.exec.tau;
+        self.exec.set_law(law, Some((e, z)))?;
         self.goal = goal;
-        self.state = state;
         Ok(())
     }
 
     /// Current `(Q, ω, ω̇)`.
     pub fn sample(&self) -> (Quat, Vector3<f64>, Vector3<f64>) {
-        orientation_sample(&self.state, self.goal, self.tau)
+        orientation_sample(&self.exec.state, self.goal, self.exec.tau)
     }
     /// Current orientation error `e_Q`.
     pub fn error(&self) -> Vector3<f64> {
-        self.state.y
+        self.exec.state.y
     }
     /// Current phase.
     pub fn phase(&self) -> f64 {
-        self.state.x
+        self.exec.state.x
     }
     /// Time since the start.
     pub fn time(&self) -> f64 {
-        self.time
+        self.exec.time
     }
     /// The goal in the sign used for the output (`Q_g'`).
     pub fn goal(&self) -> Quat {
@@ -471,7 +443,7 @@ impl OrientationRunner {
     }
     /// Temporal scaling τ.
     pub fn tau(&self) -> f64 {
-        self.tau
+        self.exec.tau
     }
 
     /// Writes `quat, omega, omega_dot, phase` into `out[0..11]`.
@@ -481,6 +453,6 @@ impl OrientationRunner {
         out[..4].copy_from_slice(&q.to_array());
         out[4..7].copy_from_slice(w.as_slice());
         out[7..10].copy_from_slice(wd.as_slice());
-        out[10] = self.state.x;
+        out[10] = self.exec.state.x;
     }
 }

@@ -1,44 +1,43 @@
-//! The scaling rotation `R_g` of the `global` formulation (SPEC 5, paper section IV-A).
+//! The scaling rotation `R_g` of the `global` formulation (SPEC 5, paper section IV-A), and its
+//! generalisation to any dimension (SPEC 10): the rotation by the angle between `n_d` and `n` in
+//! the plane they span, identity on its complement.
 
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::{DMatrix, DVector, Dim, Matrix3, Vector3};
 
 use crate::constants::{
     CUSTOM_DIRECTION_TOL, CUSTOM_ORTHONORMAL_TOL, FREE_PARALLEL_TOL, PLANAR_PROJECTION_TOL,
     PLANAR_TURN_TOL, WORKBENCH_FALLBACK_TOL, WORKBENCH_IDENTITY_TOL,
 };
 use crate::error::{show, DmpError, Result};
+use crate::linalg::{Alloc, DefaultAllocator, Matrix, Vector};
 use crate::so3::rodrigues;
 
-/// How `R_g` is chosen among the rotations with `R_g n_d = n`.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// How `R_g` is chosen among the rotations with `R_g n_d = n`. `Planar` and `Workbench` are
+/// 3-D modes; `Free` and `Custom` serve any dimension.
+#[derive(Clone, Debug, PartialEq)]
 pub enum RotationSpec {
     /// The minimal rotation about `n_d × n` (eq. 20): free-space tasks.
     Free,
     /// Keep the demonstration's plane: map the demo plane normal to the execution plane normal
     /// (eq. 21). `demo_normal = None` uses the normal estimated from the demonstration.
     Planar {
+        /// Normal of the execution plane (oriented).
         exec_normal: Vector3<f64>,
+        /// Normal of the demonstration plane; `None`: estimated from the demonstration.
         demo_normal: Option<Vector3<f64>>,
     },
     /// Rotate about the axis of the bisecting plane closest to the workbench normal
     /// (eqs. 22–23), so the motion stays above the workbench.
-    Workbench { normal: Vector3<f64> },
-    /// A caller-given rotation, checked.
-    Custom(Matrix3<f64>),
+    Workbench {
+        /// The workbench normal `p̂_W` (any length).
+        normal: Vector3<f64>,
+    },
+    /// A caller-given `(D, D)` rotation, checked (orthogonal, det +1, maps `n_d` to `n`).
+    Custom(DMatrix<f64>),
 }
 
-/// `‖v‖` without overflow or underflow for finite `v`: scaled by the largest component first,
-/// so directions and normals of any length (1e-300 or 1e300) are usable.
-pub fn scaled_norm(v: &Vector3<f64>) -> f64 {
-    let m = v.amax();
-    if m > 0.0 && m.is_finite() {
-        m * (v / m).norm()
-    } else {
-        v.norm()
-    }
-}
-
-/// `v/‖v‖` computed scale-free (see [`scaled_norm`]); `None` for zero or non-finite `v`.
+/// `v/‖v‖` computed scale-free (scaled by the largest component first, so directions and
+/// normals of any length, 1e-300 or 1e300, are usable); `None` for zero or non-finite `v`.
 pub fn unit(v: &Vector3<f64>) -> Option<Vector3<f64>> {
     let m = v.amax();
     if !(m > 0.0 && v.iter().all(|c| c.is_finite())) {
@@ -157,23 +156,137 @@ pub fn scaling_rotation(
             Ok(workbench_rotation(n_d, n, &pw))
         }
         RotationSpec::Custom(r) => {
-            let ortho = (r.transpose() * r - Matrix3::identity()).amax();
-            let det = r.determinant();
-            let miss = (r * n_d - n).norm();
-            if ortho > CUSTOM_ORTHONORMAL_TOL || (det - 1.0).abs() > CUSTOM_ORTHONORMAL_TOL {
-                return Err(DmpError::InvalidRotation(format!(
-                    "a custom R_g must be a proper rotation: max|RᵀR − I| = {ortho:.2e}, det R = \
-                     {det:.12} (tolerance {CUSTOM_ORTHONORMAL_TOL:e})"
-                )));
+            check_custom(r, n_d.as_slice(), n.as_slice())?;
+            Ok(Matrix3::from_fn(|i, j| r[(i, j)]))
+        }
+    }
+}
+
+/// The checks of a caller-given `R_g` (SPEC 5): square of the dimension, finite, orthogonal,
+/// determinant +1, and `R n_d = n`.
+fn check_custom(r: &DMatrix<f64>, n_d: &[f64], n: &[f64]) -> Result<()> {
+    let d = n_d.len();
+    if r.shape() != (d, d) {
+        return Err(DmpError::InvalidRotation(format!(
+            "a custom R_g must have shape ({d}, {d}) (the model's dimension), got {:?}",
+            r.shape()
+        )));
+    }
+    if !r.iter().all(|c| c.is_finite()) {
+        return Err(DmpError::InvalidRotation(format!(
+            "a custom R_g must be a finite ({d}, {d}) rotation matrix"
+        )));
+    }
+    let ortho = (r.transpose() * r - DMatrix::identity(d, d)).amax();
+    let det = r.determinant();
+    let miss = (r * DVector::from_column_slice(n_d) - DVector::from_column_slice(n)).norm();
+    if ortho > CUSTOM_ORTHONORMAL_TOL || (det - 1.0).abs() > CUSTOM_ORTHONORMAL_TOL {
+        return Err(DmpError::InvalidRotation(format!(
+            "a custom R_g must be a proper rotation: max|RᵀR − I| = {ortho:.2e}, det R = \
+             {det:.12} (tolerance {CUSTOM_ORTHONORMAL_TOL:e})"
+        )));
+    }
+    if miss > CUSTOM_DIRECTION_TOL {
+        return Err(DmpError::InvalidRotation(format!(
+            "a custom R_g must map the demonstration's start-to-goal direction to the new one, \
+             but ‖R n_d − n‖ = {miss:.2e} > {CUSTOM_DIRECTION_TOL:e}; build it for these start \
+             and goal, or use 'free' (or, in 3-D, Workbench or Planar)"
+        )));
+    }
+    Ok(())
+}
+
+/// `R_g` in any dimension for unit directions `n_d → n` (SPEC 10), written into `out`
+/// (`D × D`, allocation-free for `free`). In 3-D every mode of [`scaling_rotation`] applies (and
+/// gives its exact numbers); elsewhere `Planar` and `Workbench` are refused as 3-D modes.
+pub fn scaling_rotation_into<D: Dim>(
+    n_d: &Vector<D>,
+    n: &Vector<D>,
+    spec: &RotationSpec,
+    demo_plane_normal: Option<&Vector3<f64>>,
+    out: &mut Matrix<D>,
+) -> Result<()>
+where
+    DefaultAllocator: Alloc<D>,
+{
+    let d = n_d.len();
+    if d == 3 {
+        let r = scaling_rotation(
+            &Vector3::from_column_slice(n_d.as_slice()),
+            &Vector3::from_column_slice(n.as_slice()),
+            spec,
+            demo_plane_normal,
+        )?;
+        for i in 0..3 {
+            for j in 0..3 {
+                out[(i, j)] = r[(i, j)];
             }
-            if miss > CUSTOM_DIRECTION_TOL {
-                return Err(DmpError::InvalidRotation(format!(
-                    "a custom R_g must map the demo direction n_d to the new direction n, but \
-                     ‖R n_d − n‖ = {miss:.2e} > {CUSTOM_DIRECTION_TOL:e}; build it for these start \
-                     and goal, or use 'free', Workbench or Planar"
-                )));
+        }
+        return Ok(());
+    }
+    match spec {
+        RotationSpec::Free => {
+            free_rotation_nd(n_d, n, out);
+            Ok(())
+        }
+        RotationSpec::Custom(r) => {
+            check_custom(r, n_d.as_slice(), n.as_slice())?;
+            for i in 0..d {
+                for j in 0..d {
+                    out[(i, j)] = r[(i, j)];
+                }
             }
-            Ok(*r)
+            Ok(())
+        }
+        RotationSpec::Planar { .. } | RotationSpec::Workbench { .. } => {
+            Err(DmpError::InvalidRotation(format!(
+                "Planar and Workbench are 3-D modes (a plane or a table in space); this model \
+                 has {d} dimensions: use 'free' or a custom ({d}, {d}) rotation"
+            )))
+        }
+    }
+}
+
+/// The minimal rotation taking unit `n_d` to unit `n` in any dimension (SPEC 10): with
+/// `c = n_dᵀn`, `v = n − c n_d`, `v̂ = v/‖v‖`, `θ = atan2(‖v‖, c)`,
+/// `R = I + sin θ (v̂ n_dᵀ − n_d v̂ᵀ) + (cos θ − 1)(n_d n_dᵀ + v̂ v̂ᵀ)`. Degenerate cases: `R = I`
+/// when `n = n_d`; the half turn in the plane of `n_d` and the axis `e_j` least aligned with it
+/// when `n = −n_d` (as in 3-D); `R = sign(n n_d)` in one dimension.
+pub fn free_rotation_nd<D: Dim>(n_d: &Vector<D>, n: &Vector<D>, out: &mut Matrix<D>)
+where
+    DefaultAllocator: Alloc<D>,
+{
+    let d = n_d.len();
+    out.fill_with_identity();
+    if d == 1 {
+        // the only scalar maps are ±1: a reflection when the direction reverses
+        out[(0, 0)] = if n[0] * n_d[0] < 0.0 { -1.0 } else { 1.0 };
+        return;
+    }
+    let c = n_d.dot(n);
+    let mut v = n.clone();
+    v.axpy(-c, n_d, 1.0);
+    let vn = v.norm();
+    let (sin, cos_m1) = if vn > FREE_PARALLEL_TOL {
+        v /= vn;
+        let theta = vn.atan2(c);
+        (theta.sin(), theta.cos() - 1.0)
+    } else if c > 0.0 {
+        return;
+    } else {
+        // n = −n_d: the half turn in the plane of n_d and e_j, j = argmin |n_d,j| (first on ties)
+        let j = (0..d).fold(0, |b, i| if n_d[i].abs() < n_d[b].abs() { i } else { b });
+        v.fill(0.0);
+        v[j] = 1.0;
+        v.axpy(-n_d[j], n_d, 1.0);
+        let norm = v.norm();
+        v /= norm;
+        (0.0, -2.0)
+    };
+    for i in 0..d {
+        for j in 0..d {
+            out[(i, j)] +=
+                sin * (v[i] * n_d[j] - n_d[i] * v[j]) + cos_m1 * (n_d[i] * n_d[j] + v[i] * v[j]);
         }
     }
 }
@@ -357,7 +470,7 @@ mod tests {
 
     #[test]
     fn custom_must_be_a_rotation() {
-        let bad = Matrix3::identity() * 1.1;
+        let bad = DMatrix::identity(3, 3) * 1.1;
         let e = scaling_rotation(
             &Vector3::x(),
             &Vector3::x(),
@@ -365,5 +478,104 @@ mod tests {
             None,
         );
         assert!(matches!(e, Err(DmpError::InvalidRotation(_))));
+        let wrong_size = RotationSpec::Custom(DMatrix::identity(2, 2));
+        assert!(scaling_rotation(&Vector3::x(), &Vector3::x(), &wrong_size, None).is_err());
+    }
+
+    fn nd(v: &[f64]) -> DVector<f64> {
+        let n = DVector::from_column_slice(v);
+        let len = n.norm();
+        n / len
+    }
+
+    fn rotation_nd(a: &DVector<f64>, b: &DVector<f64>) -> DMatrix<f64> {
+        let mut r = DMatrix::zeros(a.len(), a.len());
+        free_rotation_nd(a, b, &mut r);
+        r
+    }
+
+    fn is_rotation_nd(r: &DMatrix<f64>, a: &DVector<f64>, b: &DVector<f64>) -> bool {
+        let d = a.len();
+        (r.transpose() * r - DMatrix::identity(d, d)).amax() < ROT_TOL
+            && (r.determinant() - 1.0).abs() < ROT_TOL
+            && (r * a - b).norm() < ROT_TOL
+    }
+
+    #[test]
+    fn generalised_rodrigues_equals_eq_20_in_3d() {
+        for (a, b) in [
+            ([0.6, 0.3, 0.2], [-0.1, 0.9, 0.4]),
+            ([1.0, 0.0, 0.0], [0.0, 0.0, 1.0]),
+            ([0.2, -0.7, 0.1], [0.25, -0.6, 0.2]),
+        ] {
+            let (na, nb) = (nd(&a), nd(&b));
+            let r = rotation_nd(&na, &nb);
+            let f = free_rotation(
+                &Vector3::from_column_slice(na.as_slice()),
+                &Vector3::from_column_slice(nb.as_slice()),
+            );
+            for i in 0..3 {
+                for j in 0..3 {
+                    assert!((r[(i, j)] - f[(i, j)]).abs() < ROT_TOL, "{a:?} -> {b:?}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn generalised_rodrigues_in_2d_is_the_signed_planar_rotation() {
+        for angle in [0.3f64, 2.0, -1.2, -3.0] {
+            let a = nd(&[1.0, 0.5]);
+            let phi0 = a[1].atan2(a[0]);
+            let b = nd(&[(phi0 + angle).cos(), (phi0 + angle).sin()]);
+            let r = rotation_nd(&a, &b);
+            let (c, s) = (angle.cos(), angle.sin());
+            let want = DMatrix::from_row_slice(2, 2, &[c, -s, s, c]);
+            assert!((r - want).amax() < ROT_TOL, "angle {angle}");
+        }
+    }
+
+    #[test]
+    fn generalised_rodrigues_in_any_dimension_and_degenerate_cases() {
+        let a = nd(&[0.3, -0.1, 0.5, 0.2, -0.7, 0.1, 0.4]);
+        let b = nd(&[-0.2, 0.6, 0.1, 0.5, 0.3, -0.4, 0.2]);
+        let r = rotation_nd(&a, &b);
+        assert!(is_rotation_nd(&r, &a, &b));
+        // identity on the complement of span(a, b)
+        let mut w = DVector::from_column_slice(&[0.1, 0.2, -0.3, 0.4, 0.0, 0.5, -0.1]);
+        let wa = w.dot(&a);
+        w.axpy(-wa, &a, 1.0);
+        let v = {
+            let mut v = b.clone();
+            v.axpy(-a.dot(&b), &a, 1.0);
+            let vn = v.norm();
+            v / vn
+        };
+        let wv = w.dot(&v);
+        w.axpy(-wv, &v, 1.0);
+        assert!((&r * &w - &w).norm() < ROT_TOL);
+        // n = n_d: identity; n = -n_d: a half turn (a rotation, maps n_d to -n_d)
+        assert!((rotation_nd(&a, &a) - DMatrix::identity(7, 7)).amax() < ROT_TOL);
+        let half = rotation_nd(&a, &(-&a));
+        assert!(is_rotation_nd(&half, &a, &(-&a)));
+        // D = 1: the sign
+        let (p, m) = (nd(&[2.0]), nd(&[-3.0]));
+        assert_eq!(rotation_nd(&p, &m)[(0, 0)], -1.0);
+        assert_eq!(rotation_nd(&m, &m)[(0, 0)], 1.0);
+    }
+
+    #[test]
+    fn three_d_modes_are_refused_in_other_dimensions() {
+        let (a, b) = (nd(&[1.0, 0.0]), nd(&[0.0, 1.0]));
+        let mut r = DMatrix::zeros(2, 2);
+        let spec = RotationSpec::Workbench {
+            normal: Vector3::z(),
+        };
+        let e = scaling_rotation_into(&a, &b, &spec, None, &mut r).unwrap_err();
+        assert!(e.to_string().contains("3-D modes"), "{e}");
+        let custom = RotationSpec::Custom(DMatrix::from_row_slice(2, 2, &[0.0, -1.0, 1.0, 0.0]));
+        scaling_rotation_into(&a, &b, &custom, None, &mut r).unwrap();
+        let wrong = RotationSpec::Custom(DMatrix::identity(3, 3));
+        assert!(scaling_rotation_into(&a, &b, &wrong, None, &mut r).is_err());
     }
 }

@@ -4,7 +4,7 @@
 
 use dmpkit_core::{
     from_json, DmpConfig, ExecOptions, Formulation, Integrator, Model, OrientationDmp, PositionDmp,
-    RotationSpec, TrainMethod,
+    RotationSpec,
 };
 use nalgebra::Vector3;
 use serde_json::Value;
@@ -48,17 +48,16 @@ fn assert_close(a: &[f64], b: &[f64], what: &str) {
 
 fn config(case: &Value) -> DmpConfig {
     let p = &case["model"]["params"];
-    DmpConfig::new(
-        p["n_kernels"].as_u64().unwrap() as usize,
-        p["alpha_z"].as_f64().unwrap(),
-        p["beta_z"].as_f64().unwrap(),
-        p["alpha_x"].as_f64().unwrap(),
-        Formulation::parse(case["formulation"].as_str().unwrap()).unwrap(),
-        TrainMethod::Lwr,
-        0.0,
-        1.0,
-    )
-    .unwrap()
+    DmpConfig::builder()
+        .n_kernels(p["n_kernels"].as_u64().unwrap() as usize)
+        .gains(
+            p["alpha_z"].as_f64().unwrap(),
+            p["beta_z"].as_f64().unwrap(),
+        )
+        .alpha_x(p["alpha_x"].as_f64().unwrap())
+        .formulation(Formulation::parse(case["formulation"].as_str().unwrap()).unwrap())
+        .build()
+        .unwrap()
 }
 
 #[test]
@@ -80,26 +79,14 @@ fn core_matches_the_numpy_reference_golden_data() {
         let expect = &case["expect"];
         match from_json(&model_text).expect("the reference's model file loads") {
             Model::Position(reference_model) => {
-                let y: Vec<Vector3<f64>> = rows::<3>(&case["samples"])
-                    .into_iter()
-                    .map(Vector3::from)
-                    .collect();
+                let y = floats(&case["samples"]);
                 let mut own = PositionDmp::new(config(case));
                 own.fit(&t, &y, None, None, None).unwrap();
                 let ref_w = floats(&case["model"]["position"]["weights"]);
-                let own_w: Vec<f64> = own
-                    .fitted()
-                    .unwrap()
-                    .sys
-                    .weights
-                    .iter()
-                    .flat_map(|w| [w.x, w.y, w.z])
-                    .collect();
+                // one column per kernel: the row-major (N, 3) of the file
+                let own_w = own.fitted().unwrap().sys.weights.as_slice().to_vec();
                 assert_close(&own_w, &ref_w, &format!("{name}: fitted weights"));
-                let (s, g) = (
-                    Vector3::from_vec(floats(&case["start"])),
-                    Vector3::from_vec(floats(&case["goal"])),
-                );
+                let (s, g) = (floats(&case["start"]), floats(&case["goal"]));
                 let tr = reference_model.rollout(&s, &g, dt, None, &opts).unwrap();
                 assert_close(&tr.pos, &floats(&expect["pos"]), &format!("{name}: pos"));
                 assert_close(&tr.vel, &floats(&expect["vel"]), &format!("{name}: vel"));
@@ -110,14 +97,7 @@ fn core_matches_the_numpy_reference_golden_data() {
                 let mut own = OrientationDmp::new(config(case));
                 own.fit(&t, &q, None).unwrap();
                 let ref_w = floats(&case["model"]["orientation"]["weights"]);
-                let own_w: Vec<f64> = own
-                    .fitted()
-                    .unwrap()
-                    .sys
-                    .weights
-                    .iter()
-                    .flat_map(|w| [w.x, w.y, w.z])
-                    .collect();
+                let own_w = own.fitted().unwrap().sys.weights.as_slice().to_vec();
                 assert_close(&own_w, &ref_w, &format!("{name}: fitted weights"));
                 let s = <[f64; 4]>::try_from(floats(&case["start"]).as_slice()).unwrap();
                 let g = <[f64; 4]>::try_from(floats(&case["goal"]).as_slice()).unwrap();
@@ -131,7 +111,9 @@ fn core_matches_the_numpy_reference_golden_data() {
                 let wd = floats(&expect["omega_dot"]);
                 assert_close(&tr.omega_dot, &wd, &format!("{name}: omega_dot"));
             }
-            Model::Cartesian(_) => panic!("{name}: no Cartesian cases in the golden file"),
+            Model::Cartesian(_) | Model::Dmp(_) => {
+                panic!("{name}: only position and orientation cases in the golden file")
+            }
         }
     }
 }

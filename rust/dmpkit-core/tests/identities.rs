@@ -1,11 +1,9 @@
 //! SPEC 8: a generalised rollout is an exact transform of the reproduction rollout, to
 //! round-off, for every formulation, position and orientation, Euler and RK4.
 
-use dmpkit_core::basis::phase_decay;
-use dmpkit_core::so3::{quat_exp, Quat};
 use dmpkit_core::{
-    DmpConfig, ExecOptions, Formulation, InitialVelocity, Integrator, OrientationDmp, PositionDmp,
-    RotationSpec, TrainMethod,
+    phase_decay, quat_exp, DmpConfig, ExecOptions, Formulation, InitialVelocity, Integrator,
+    OrientationDmp, PositionDmp, Quat, RotationSpec,
 };
 use nalgebra::{Matrix3, Vector3};
 
@@ -56,7 +54,18 @@ fn demo_quats(t: &[f64]) -> Vec<[f64; 4]> {
 }
 
 fn config(f: Formulation) -> DmpConfig {
-    DmpConfig::new(40, ALPHA_Z, BETA_Z, ALPHA_X, f, TrainMethod::Lwr, 0.0, 1.0).unwrap()
+    DmpConfig::builder()
+        .n_kernels(40)
+        .gains(ALPHA_Z, BETA_Z)
+        .alpha_x(ALPHA_X)
+        .formulation(f)
+        .build()
+        .unwrap()
+}
+
+/// `(T, 3)` row-major values of a curve.
+fn flat(v: &[Vector3<f64>]) -> Vec<f64> {
+    v.iter().flat_map(|p| p.iter().copied()).collect()
 }
 
 fn rows(v: &[f64]) -> Vec<Vector3<f64>> {
@@ -116,7 +125,7 @@ fn position_identities_hold_for_every_formulation_and_integrator() {
     let tau = 3.5;
     for f in [Formulation::Original, Formulation::Bio, Formulation::Global] {
         let mut dmp = PositionDmp::new(config(f));
-        dmp.fit(&t, &y, None, None, None).unwrap();
+        dmp.fit(&t, &flat(&y), None, None, None).unwrap();
         for integrator in [Integrator::Euler, Integrator::Rk4] {
             for iv in [InitialVelocity::Zero, InitialVelocity::Demo] {
                 let opts = ExecOptions {
@@ -128,8 +137,16 @@ fn position_identities_hold_for_every_formulation_and_integrator() {
                     },
                     ..ExecOptions::default()
                 };
-                let r = rows(&dmp.rollout(&y0d, &gd, 0.002, None, &opts).unwrap().pos);
-                let p = rows(&dmp.rollout(&start, &goal, 0.002, None, &opts).unwrap().pos);
+                let r = rows(
+                    &dmp.rollout(y0d.as_slice(), gd.as_slice(), 0.002, None, &opts)
+                        .unwrap()
+                        .pos,
+                );
+                let p = rows(
+                    &dmp.rollout(start.as_slice(), goal.as_slice(), 0.002, None, &opts)
+                        .unwrap()
+                        .pos,
+                );
                 let predicted: Vec<Vector3<f64>> = match f {
                     Formulation::Global => {
                         let m = dmp
@@ -208,9 +225,15 @@ fn reproduction_follows_the_demo_and_starts_at_the_start() {
     let t = demo_times(1501, 0.002);
     let y = demo_positions(&t);
     let mut dmp = PositionDmp::new(config(Formulation::Global));
-    dmp.fit(&t, &y, None, None, None).unwrap();
+    dmp.fit(&t, &flat(&y), None, None, None).unwrap();
     let tr = dmp
-        .rollout(&y[0], &y[y.len() - 1], 0.002, None, &ExecOptions::default())
+        .rollout(
+            y[0].as_slice(),
+            y[y.len() - 1].as_slice(),
+            0.002,
+            None,
+            &ExecOptions::default(),
+        )
         .unwrap();
     let p = rows(&tr.pos);
     assert_eq!(p.len(), y.len());
@@ -224,14 +247,16 @@ fn rk4_converges_to_the_fine_solution_faster_than_euler() {
     let t = demo_times(1501, 0.002);
     let y = demo_positions(&t);
     let mut dmp = PositionDmp::new(config(Formulation::Global));
-    dmp.fit(&t, &y, None, None, None).unwrap();
+    dmp.fit(&t, &flat(&y), None, None, None).unwrap();
     let (s, g) = (Vector3::new(0.0, 0.0, 0.0), Vector3::new(0.3, -0.2, 0.4));
     let end = |dt: f64, integrator| {
         let opts = ExecOptions {
             integrator,
             ..ExecOptions::default()
         };
-        let tr = dmp.rollout(&s, &g, dt, Some(1.5), &opts).unwrap();
+        let tr = dmp
+            .rollout(s.as_slice(), g.as_slice(), dt, Some(1.5), &opts)
+            .unwrap();
         let n = tr.pos.len();
         Vector3::new(tr.pos[n - 3], tr.pos[n - 2], tr.pos[n - 1])
     };
@@ -249,17 +274,13 @@ fn bio_initial_acceleration_does_not_depend_on_start_and_goal() {
     let t = demo_times(1501, 0.002);
     let y = demo_positions(&t);
     let mut dmp = PositionDmp::new(config(Formulation::Bio));
-    dmp.fit(&t, &y, None, None, None).unwrap();
+    dmp.fit(&t, &flat(&y), None, None, None).unwrap();
     let opts = ExecOptions::default();
-    let a = dmp.rollout(&y[0], &y[1500], 0.002, None, &opts).unwrap();
+    let a = dmp
+        .rollout(y[0].as_slice(), y[1500].as_slice(), 0.002, None, &opts)
+        .unwrap();
     let b = dmp
-        .rollout(
-            &Vector3::new(1.0, -2.0, 0.5),
-            &Vector3::new(-3.0, 0.0, 2.0),
-            0.002,
-            None,
-            &opts,
-        )
+        .rollout(&[1.0, -2.0, 0.5], &[-3.0, 0.0, 2.0], 0.002, None, &opts)
         .unwrap();
     for j in 0..3 {
         assert!((a.acc[j] - b.acc[j]).abs() < 1e-9 * a.acc[j].abs().max(1.0));
@@ -271,15 +292,17 @@ fn runner_reproduces_rollout_bit_for_bit() {
     let t = demo_times(1501, 0.002);
     let y = demo_positions(&t);
     let mut dmp = PositionDmp::new(config(Formulation::Global));
-    dmp.fit(&t, &y, None, None, None).unwrap();
+    dmp.fit(&t, &flat(&y), None, None, None).unwrap();
     let (s, g) = (Vector3::new(0.1, 0.2, 0.3), Vector3::new(-0.4, 0.5, 0.1));
     for integrator in [Integrator::Euler, Integrator::Rk4] {
         let opts = ExecOptions {
             integrator,
             ..ExecOptions::default()
         };
-        let tr = dmp.rollout(&s, &g, 0.002, None, &opts).unwrap();
-        let mut run = dmp.start(&s, &g, &opts).unwrap();
+        let tr = dmp
+            .rollout(s.as_slice(), g.as_slice(), 0.002, None, &opts)
+            .unwrap();
+        let mut run = dmp.start(s.as_slice(), g.as_slice(), &opts).unwrap();
         for k in 0..tr.t.len() {
             let p = run.pos();
             assert_eq!(p.as_slice(), &tr.pos[3 * k..3 * k + 3]);
@@ -296,9 +319,9 @@ fn cartesian_shares_kernels_without_changing_any_value() {
     let (y, q) = (demo_positions(&t), demo_quats(&t));
     let cfg = config(Formulation::Global);
     let mut cart = dmpkit_core::CartesianDmp::new(cfg);
-    cart.fit(&t, &y, &q, None, None, None).unwrap();
+    cart.fit(&t, &flat(&y), &q, None, None, None).unwrap();
     let mut pos = PositionDmp::new(cfg);
-    pos.fit(&t, &y, None, None, None).unwrap();
+    pos.fit(&t, &flat(&y), None, None, None).unwrap();
     let mut ori = OrientationDmp::new(cfg);
     ori.fit(&t, &q, None).unwrap();
     let (s, g) = (Vector3::new(0.1, -0.2, 0.3), Vector3::new(0.5, 0.4, -0.1));
@@ -312,11 +335,26 @@ fn cartesian_shares_kernels_without_changing_any_value() {
             ..ExecOptions::default()
         };
         let (cp, co) = cart
-            .rollout(&s, &g, q0, qg, 0.0025, None, &opts, &opts.rotation)
+            .rollout(
+                s.as_slice(),
+                g.as_slice(),
+                q0,
+                qg,
+                0.0025,
+                None,
+                &opts,
+                &opts.rotation,
+            )
             .unwrap();
-        assert_eq!(cp, pos.rollout(&s, &g, 0.0025, None, &opts).unwrap());
+        assert_eq!(
+            cp,
+            pos.rollout(s.as_slice(), g.as_slice(), 0.0025, None, &opts)
+                .unwrap()
+        );
         assert_eq!(co, ori.rollout(q0, qg, 0.0025, None, &opts).unwrap());
-        let mut run = cart.start(&s, &g, q0, qg, &opts, &opts.rotation).unwrap();
+        let mut run = cart
+            .start(s.as_slice(), g.as_slice(), q0, qg, &opts, &opts.rotation)
+            .unwrap();
         let mut out = [0.0; 20];
         for k in 0..cp.t.len() {
             run.write_state(&mut out);
@@ -332,7 +370,7 @@ fn an_unstable_step_is_refused_with_the_largest_stable_one() {
     let t = demo_times(1501, 0.002);
     let y = demo_positions(&t);
     let mut dmp = PositionDmp::new(config(Formulation::Global));
-    dmp.fit(&t, &y, None, None, None).unwrap();
+    dmp.fit(&t, &flat(&y), None, None, None).unwrap();
     let (s, g) = (Vector3::new(0.0, 0.0, 0.0), Vector3::new(0.3, -0.2, 0.4));
     // critically damped (alpha_z = 4 beta_z): forward Euler is stable up to dt = 4 tau / alpha_z
     let tau = 0.05;
@@ -342,26 +380,31 @@ fn an_unstable_step_is_refused_with_the_largest_stable_one() {
         ..ExecOptions::default()
     };
     let err = dmp
-        .rollout(&s, &g, 1.5 * limit, Some(0.5), &opts)
+        .rollout(s.as_slice(), g.as_slice(), 1.5 * limit, Some(0.5), &opts)
         .unwrap_err()
         .to_string();
     assert!(
         err.contains("would diverge") && err.contains("dt <="),
         "{err}"
     );
-    let ok = dmp.rollout(&s, &g, 0.99 * limit, Some(0.5), &opts).unwrap();
+    let ok = dmp
+        .rollout(s.as_slice(), g.as_slice(), 0.99 * limit, Some(0.5), &opts)
+        .unwrap();
     assert!(ok.pos.iter().all(|v| v.is_finite()));
-    let mut run = dmp.start(&s, &g, &opts).unwrap();
+    let mut run = dmp.start(s.as_slice(), g.as_slice(), &opts).unwrap();
     assert!(run.step(1.5 * limit).is_err());
     run.step(0.5 * limit).unwrap();
     let rk4 = ExecOptions {
         integrator: Integrator::Rk4,
-        ..opts
+        ..opts.clone()
     };
     // RK4 is stable to |hμ| ≈ 2.79 on the negative real axis, Euler to 2
     assert!(
-        dmp.rollout(&s, &g, 1.3 * limit, Some(0.5), &rk4).is_ok(),
+        dmp.rollout(s.as_slice(), g.as_slice(), 1.3 * limit, Some(0.5), &rk4)
+            .is_ok(),
         "RK4 reaches further"
     );
-    assert!(dmp.rollout(&s, &g, 1.3 * limit, Some(0.5), &opts).is_err());
+    assert!(dmp
+        .rollout(s.as_slice(), g.as_slice(), 1.3 * limit, Some(0.5), &opts)
+        .is_err());
 }

@@ -1,15 +1,17 @@
-//! `CartesianEngine` / `CartesianRunner`: position and orientation on one phase.
+//! `CartesianEngine` / `CartesianRunner`: position and orientation on one phase, and the live
+//! read-only views of a runner's two parts.
 
 use dmpkit_core::{CartesianDmp, CartesianRunner as CoreRunner};
 use numpy::{PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
 
 use crate::convert::{
-    exec_options, long_call, out1, out2, quat4, quat4_any, real, rotation, rows, slice1, to_py,
-    vec3, vec3_any, RotationArg, Shared,
+    config, exec_options, out1, out2, quat4, quat4_any, quats, real, real_vector_any, rotation,
+    slice1, slice2, step_into, vec_out, RotationArg, Shared,
 };
+use crate::errors::{bad, long_call, Res};
 use crate::orientation::OrientationEngine;
-use crate::position::{config, PositionEngine};
+use crate::point::PositionEngine;
 
 type Traj<'py> = (
     Bound<'py, PyArray1<f64>>,
@@ -26,6 +28,7 @@ type Traj<'py> = (
 /// Cartesian (position + orientation) DMP engine with one shared phase.
 #[pyclass(module = "dmpkit._core", name = "CartesianEngine", frozen)]
 pub struct CartesianEngine {
+    /// The core model.
     pub inner: Shared<CartesianDmp>,
 }
 
@@ -42,7 +45,7 @@ impl CartesianEngine {
         train: &str,
         ridge: f64,
         kernel_width: f64,
-    ) -> PyResult<Self> {
+    ) -> Res<Self> {
         let cfg = config(
             n_kernels,
             alpha_z,
@@ -58,6 +61,8 @@ impl CartesianEngine {
         })
     }
 
+    /// Fits `t (T,)`, `y (T, 3)`, `q (T, 4)`; the arrays are read in place while the GIL is
+    /// released.
     #[pyo3(signature = (t, y, q, y_dot=None, y_ddot=None, tau_demo=None))]
     #[allow(clippy::too_many_arguments)]
     fn fit(
@@ -71,21 +76,42 @@ impl CartesianEngine {
         tau_demo: Option<f64>,
     ) -> PyResult<Vec<String>> {
         let t = slice1(&t);
-        let y = rows::<nalgebra::Vector3<f64>>(&y, 3, "y")?;
-        let q = rows::<[f64; 4]>(&q, 4, "q")?;
-        let yd = y_dot.as_ref().map(|a| rows(a, 3, "y_dot")).transpose()?;
-        let ydd = y_ddot.as_ref().map(|a| rows(a, 3, "y_ddot")).transpose()?;
+        let (y, rows, _) = slice2(&y, Some(3), "y")?;
+        if rows != t.len() {
+            return Err(bad(
+                "y",
+                format!("expected {} rows (one per time stamp), got {rows}", t.len()),
+            ));
+        }
+        let q = quats(&q, "q")?;
+        let yd = y_dot
+            .as_ref()
+            .map(|a| slice2(a, Some(3), "y_dot"))
+            .transpose()?;
+        let ydd = y_ddot
+            .as_ref()
+            .map(|a| slice2(a, Some(3), "y_ddot"))
+            .transpose()?;
         let mut model = self.inner.get();
         let warnings = long_call(py, || {
-            model.fit(&t, &y, &q, yd.as_deref(), ydd.as_deref(), tau_demo)
+            model.fit(
+                &t,
+                &y,
+                &q,
+                yd.as_ref().map(|v| &v.0[..]),
+                ydd.as_ref().map(|v| &v.0[..]),
+                tau_demo,
+            )
         })?;
         self.inner.set(model);
         Ok(warnings)
     }
 
     /// The model in the versioned JSON format of FORMAT.md.
-    fn to_json(&self) -> PyResult<String> {
-        dmpkit_core::to_json(&dmpkit_core::Model::Cartesian(self.inner.get())).map_err(to_py)
+    fn to_json(&self) -> Res<String> {
+        Ok(dmpkit_core::to_json(&dmpkit_core::Model::Cartesian(
+            self.inner.get(),
+        ))?)
     }
 
     #[getter]
@@ -122,8 +148,8 @@ impl CartesianEngine {
         integrator: &str,
         initial_velocity: &str,
         branch: &str,
-    ) -> PyResult<Traj<'py>> {
-        let (s, g) = (vec3(&start, "start")?, vec3(&goal, "goal")?);
+    ) -> Res<Traj<'py>> {
+        let (s, g) = (slice1(&start), slice1(&goal));
         let (a, b) = (quat4(&q_start, "q_start")?, quat4(&q_goal, "q_goal")?);
         let opts = exec_options(tau, &pos_rotation, integrator, initial_velocity, branch)?;
         let orot = rotation(&ori_rotation)?;
@@ -157,16 +183,13 @@ impl CartesianEngine {
         integrator: &str,
         initial_velocity: &str,
         branch: &str,
-    ) -> PyResult<CartesianRunner> {
-        let (s, g) = (vec3(&start, "start")?, vec3(&goal, "goal")?);
+    ) -> Res<CartesianRunner> {
+        let (s, g) = (slice1(&start), slice1(&goal));
         let (a, b) = (quat4(&q_start, "q_start")?, quat4(&q_goal, "q_goal")?);
         let opts = exec_options(tau, &pos_rotation, integrator, initial_velocity, branch)?;
         let orot = rotation(&ori_rotation)?;
         Ok(CartesianRunner {
-            inner: self
-                .inner
-                .with(|d| d.start(&s, &g, a, b, &opts, &orot))
-                .map_err(to_py)?,
+            inner: self.inner.with(|d| d.start(&s, &g, a, b, &opts, &orot))?,
         })
     }
 }
@@ -175,28 +198,30 @@ impl CartesianEngine {
 #[pyclass(module = "dmpkit._core", name = "CartesianRunner")]
 #[derive(Clone)]
 pub struct CartesianRunner {
+    /// The core runner.
     pub inner: CoreRunner,
 }
 
 #[pymethods]
 impl CartesianRunner {
-    fn step(&mut self, dt: &Bound<'_, PyAny>) -> PyResult<()> {
-        self.inner.step(real(dt, "dt")?).map_err(to_py)
+    fn step(&mut self, dt: &Bound<'_, PyAny>) -> Res<()> {
+        Ok(self.inner.step(real(dt, "dt")?)?)
     }
 
     /// Advances by `dt` and writes `pos, vel, acc, quat, omega, omega_dot, phase` into `out` (20,).
-    fn step_into(&mut self, dt: &Bound<'_, PyAny>, out: &Bound<'_, PyAny>) -> PyResult<()> {
-        crate::convert::step_into::<20>(dt, out, |dt, o| {
+    fn step_into(&mut self, dt: &Bound<'_, PyAny>, out: &Bound<'_, PyAny>) -> Res<()> {
+        step_into(dt, out, 20, |dt, o| {
             self.inner.step(dt)?;
-            self.inner.write_state(o);
+            let mut buf = [0.0; 20];
+            self.inner.write_state(&mut buf);
+            o.copy_from_slice(&buf);
             Ok(())
         })
     }
 
-    fn set_goal(&mut self, goal: &Bound<'_, PyAny>, q_goal: &Bound<'_, PyAny>) -> PyResult<()> {
-        self.inner
-            .set_goal(&vec3_any(goal, "goal")?, quat4_any(q_goal, "q_goal")?)
-            .map_err(to_py)
+    fn set_goal(&mut self, goal: &Bound<'_, PyAny>, q_goal: &Bound<'_, PyAny>) -> Res<()> {
+        let g = real_vector_any(goal, "goal", 3, "3 real numbers")?;
+        Ok(self.inner.set_goal(&g, quat4_any(q_goal, "q_goal")?)?)
     }
 
     /// The position part: a live, read-only view of this runner's state.
@@ -216,12 +241,12 @@ impl CartesianRunner {
     /// The position goal.
     #[getter]
     fn goal<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        crate::convert::vec_out(py, self.inner.position.goal())
+        vec_out(py, self.inner.position.goal().as_slice())
     }
     /// The orientation goal in the sign used for the output (`Q_g'`), `w, x, y, z`.
     #[getter]
     fn q_goal<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        PyArray1::from_slice(py, &self.inner.orientation.goal().to_array())
+        vec_out(py, &self.inner.orientation.goal().to_array())
     }
     /// Temporal scaling τ (shared by both parts).
     #[getter]
@@ -230,31 +255,31 @@ impl CartesianRunner {
     }
     #[getter]
     fn pos<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        crate::convert::vec_out(py, self.inner.position.pos())
+        vec_out(py, self.inner.position.pos().as_slice())
     }
     #[getter]
     fn vel<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        crate::convert::vec_out(py, self.inner.position.vel())
+        vec_out(py, self.inner.position.vel().as_slice())
     }
     #[getter]
     fn acc<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        crate::convert::vec_out(py, self.inner.position.acc())
+        vec_out(py, self.inner.position.acc().as_slice())
     }
     #[getter]
     fn quat<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        PyArray1::from_slice(py, &self.inner.orientation.sample().0.to_array())
+        vec_out(py, &self.inner.orientation.sample().0.to_array())
     }
     #[getter]
     fn omega<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        crate::convert::vec_out(py, self.inner.orientation.sample().1)
+        vec_out(py, self.inner.orientation.sample().1.as_slice())
     }
     #[getter]
     fn omega_dot<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        crate::convert::vec_out(py, self.inner.orientation.sample().2)
+        vec_out(py, self.inner.orientation.sample().2.as_slice())
     }
     #[getter]
     fn error<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        crate::convert::vec_out(py, self.inner.orientation.error())
+        vec_out(py, self.inner.orientation.error().as_slice())
     }
     #[getter]
     fn phase(&self) -> f64 {
@@ -269,7 +294,7 @@ impl CartesianRunner {
 /// Refuses a state change through a part's view: the parts of a Cartesian runner share one
 /// phase and are stepped together.
 fn read_only(part: &str) -> PyErr {
-    crate::convert::bad(
+    bad(
         part,
         "this is a read-only view of a CartesianRunner's part; step(), step_into() and \
          set_goal() belong to the CartesianRunner itself (both parts share one phase)"
@@ -277,143 +302,117 @@ fn read_only(part: &str) -> PyErr {
     )
 }
 
-/// A live, read-only view of a Cartesian runner's position part: its properties always show the
-/// runner's current state.
-#[pyclass(module = "dmpkit._core", name = "CartesianPositionView", frozen)]
-pub struct CartesianPositionView {
-    runner: Py<CartesianRunner>,
+/// A live, read-only view of one part of a Cartesian runner: `$read` gives the part, every
+/// getter shows the runner's current state, and the state-changing methods are refused.
+macro_rules! part_view {
+    ($view:ident, $name:literal, $part:literal, $field:ident, $core:ty, { $($getters:tt)* }) => {
+        #[doc = concat!("A live, read-only view of a Cartesian runner's ", $part, " part.")]
+        #[pyclass(module = "dmpkit._core", name = $name, frozen)]
+        pub struct $view {
+            runner: Py<CartesianRunner>,
+        }
+
+        impl $view {
+            fn read<R>(&self, py: Python<'_>, f: impl FnOnce(&$core) -> R) -> R {
+                f(&self.runner.borrow(py).inner.$field)
+            }
+        }
+
+        #[pymethods]
+        impl $view {
+            #[pyo3(signature = (*_args, **_kwargs))]
+            fn step(
+                &self,
+                _args: &Bound<'_, pyo3::types::PyTuple>,
+                _kwargs: Option<&Bound<'_, pyo3::types::PyDict>>,
+            ) -> PyResult<()> {
+                Err(read_only($part))
+            }
+            #[pyo3(signature = (*_args, **_kwargs))]
+            fn step_into(
+                &self,
+                _args: &Bound<'_, pyo3::types::PyTuple>,
+                _kwargs: Option<&Bound<'_, pyo3::types::PyDict>>,
+            ) -> PyResult<()> {
+                Err(read_only($part))
+            }
+            #[pyo3(signature = (*_args, **_kwargs))]
+            fn set_goal(
+                &self,
+                _args: &Bound<'_, pyo3::types::PyTuple>,
+                _kwargs: Option<&Bound<'_, pyo3::types::PyDict>>,
+            ) -> PyResult<()> {
+                Err(read_only($part))
+            }
+            #[getter]
+            fn phase(&self, py: Python<'_>) -> f64 {
+                self.read(py, |r| r.phase())
+            }
+            #[getter]
+            fn t(&self, py: Python<'_>) -> f64 {
+                self.read(py, |r| r.time())
+            }
+            #[getter]
+            fn tau(&self, py: Python<'_>) -> f64 {
+                self.read(py, |r| r.tau())
+            }
+            $($getters)*
+        }
+    };
 }
 
-impl CartesianPositionView {
-    fn read<R>(&self, py: Python<'_>, f: impl FnOnce(&dmpkit_core::PositionRunner) -> R) -> R {
-        f(&self.runner.borrow(py).inner.position)
+part_view!(
+    CartesianPositionView,
+    "CartesianPositionView",
+    "position",
+    position,
+    dmpkit_core::PositionRunner,
+    {
+        #[getter]
+        fn pos<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+            vec_out(py, self.read(py, |r| *r.pos()).as_slice())
+        }
+        #[getter]
+        fn vel<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+            vec_out(py, self.read(py, |r| r.vel()).as_slice())
+        }
+        #[getter]
+        fn acc<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+            vec_out(py, self.read(py, |r| r.acc()).as_slice())
+        }
+        #[getter]
+        fn goal<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+            vec_out(py, self.read(py, |r| *r.goal()).as_slice())
+        }
     }
-}
+);
 
-#[pymethods]
-impl CartesianPositionView {
-    #[pyo3(signature = (*_args, **_kwargs))]
-    fn step(
-        &self,
-        _args: &Bound<'_, pyo3::types::PyTuple>,
-        _kwargs: Option<&Bound<'_, pyo3::types::PyDict>>,
-    ) -> PyResult<()> {
-        Err(read_only("position"))
+part_view!(
+    CartesianOrientationView,
+    "CartesianOrientationView",
+    "orientation",
+    orientation,
+    dmpkit_core::OrientationRunner,
+    {
+        #[getter]
+        fn quat<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+            vec_out(py, &self.read(py, |r| r.sample().0.to_array()))
+        }
+        #[getter]
+        fn omega<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+            vec_out(py, self.read(py, |r| r.sample().1).as_slice())
+        }
+        #[getter]
+        fn omega_dot<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+            vec_out(py, self.read(py, |r| r.sample().2).as_slice())
+        }
+        #[getter]
+        fn error<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+            vec_out(py, self.read(py, |r| r.error()).as_slice())
+        }
+        #[getter]
+        fn goal<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+            vec_out(py, &self.read(py, |r| r.goal().to_array()))
+        }
     }
-    #[pyo3(signature = (*_args, **_kwargs))]
-    fn step_into(
-        &self,
-        _args: &Bound<'_, pyo3::types::PyTuple>,
-        _kwargs: Option<&Bound<'_, pyo3::types::PyDict>>,
-    ) -> PyResult<()> {
-        Err(read_only("position"))
-    }
-    #[pyo3(signature = (*_args, **_kwargs))]
-    fn set_goal(
-        &self,
-        _args: &Bound<'_, pyo3::types::PyTuple>,
-        _kwargs: Option<&Bound<'_, pyo3::types::PyDict>>,
-    ) -> PyResult<()> {
-        Err(read_only("position"))
-    }
-    #[getter]
-    fn pos<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        crate::convert::vec_out(py, self.read(py, |r| r.pos()))
-    }
-    #[getter]
-    fn vel<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        crate::convert::vec_out(py, self.read(py, |r| r.vel()))
-    }
-    #[getter]
-    fn acc<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        crate::convert::vec_out(py, self.read(py, |r| r.acc()))
-    }
-    #[getter]
-    fn phase(&self, py: Python<'_>) -> f64 {
-        self.read(py, |r| r.phase())
-    }
-    #[getter]
-    fn t(&self, py: Python<'_>) -> f64 {
-        self.read(py, |r| r.time())
-    }
-    #[getter]
-    fn goal<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        crate::convert::vec_out(py, self.read(py, |r| r.goal()))
-    }
-    #[getter]
-    fn tau(&self, py: Python<'_>) -> f64 {
-        self.read(py, |r| r.tau())
-    }
-}
-
-/// A live, read-only view of a Cartesian runner's orientation part.
-#[pyclass(module = "dmpkit._core", name = "CartesianOrientationView", frozen)]
-pub struct CartesianOrientationView {
-    runner: Py<CartesianRunner>,
-}
-
-impl CartesianOrientationView {
-    fn read<R>(&self, py: Python<'_>, f: impl FnOnce(&dmpkit_core::OrientationRunner) -> R) -> R {
-        f(&self.runner.borrow(py).inner.orientation)
-    }
-}
-
-#[pymethods]
-impl CartesianOrientationView {
-    #[pyo3(signature = (*_args, **_kwargs))]
-    fn step(
-        &self,
-        _args: &Bound<'_, pyo3::types::PyTuple>,
-        _kwargs: Option<&Bound<'_, pyo3::types::PyDict>>,
-    ) -> PyResult<()> {
-        Err(read_only("orientation"))
-    }
-    #[pyo3(signature = (*_args, **_kwargs))]
-    fn step_into(
-        &self,
-        _args: &Bound<'_, pyo3::types::PyTuple>,
-        _kwargs: Option<&Bound<'_, pyo3::types::PyDict>>,
-    ) -> PyResult<()> {
-        Err(read_only("orientation"))
-    }
-    #[pyo3(signature = (*_args, **_kwargs))]
-    fn set_goal(
-        &self,
-        _args: &Bound<'_, pyo3::types::PyTuple>,
-        _kwargs: Option<&Bound<'_, pyo3::types::PyDict>>,
-    ) -> PyResult<()> {
-        Err(read_only("orientation"))
-    }
-    #[getter]
-    fn quat<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        PyArray1::from_slice(py, &self.read(py, |r| r.sample().0.to_array()))
-    }
-    #[getter]
-    fn omega<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        crate::convert::vec_out(py, self.read(py, |r| r.sample().1))
-    }
-    #[getter]
-    fn omega_dot<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        crate::convert::vec_out(py, self.read(py, |r| r.sample().2))
-    }
-    #[getter]
-    fn error<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        crate::convert::vec_out(py, self.read(py, |r| r.error()))
-    }
-    #[getter]
-    fn phase(&self, py: Python<'_>) -> f64 {
-        self.read(py, |r| r.phase())
-    }
-    #[getter]
-    fn t(&self, py: Python<'_>) -> f64 {
-        self.read(py, |r| r.time())
-    }
-    #[getter]
-    fn goal<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        PyArray1::from_slice(py, &self.read(py, |r| r.goal().to_array()))
-    }
-    #[getter]
-    fn tau(&self, py: Python<'_>) -> f64 {
-        self.read(py, |r| r.tau())
-    }
-}
+);

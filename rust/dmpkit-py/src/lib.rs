@@ -3,14 +3,17 @@
 
 mod cartesian;
 mod convert;
+mod errors;
+mod fitted;
 mod orientation;
-mod position;
+mod point;
 
 use dmpkit_core::{constants as c, Branch, Formulation, InitialVelocity, Integrator, TrainMethod};
 use numpy::{PyArray2, PyReadonlyArray1};
 use pyo3::prelude::*;
 
-use convert::{mat_out, rotation, to_py, vec3, RotationArg, Shared};
+use convert::{out2, rotation, vec3, RotationArg, Shared};
+use errors::{to_py, Res};
 
 /// `R_g` for unit directions `n_d` → `n` (SPEC 5); `demo_plane_normal` serves `Planar` without
 /// an explicit demo normal.
@@ -22,25 +25,57 @@ fn scaling_rotation<'py>(
     n: PyReadonlyArray1<'py, f64>,
     rotation_spec: RotationArg<'py>,
     demo_plane_normal: Option<PyReadonlyArray1<'py, f64>>,
-) -> PyResult<Bound<'py, PyArray2<f64>>> {
-    let (a, b) = (vec3(&n_d, "n_d")?, vec3(&n, "n")?);
+) -> Res<Bound<'py, PyArray2<f64>>> {
+    let (a, b) = (vec3(&n_d, "demo_dir")?, vec3(&n, "new_dir")?);
     let p = demo_plane_normal
         .as_ref()
         .map(|v| vec3(v, "demo_plane_normal"))
         .transpose()?;
     let spec = rotation(&rotation_spec)?;
-    let r = dmpkit_core::scaling_rotation(&a, &b, &spec, p.as_ref()).map_err(to_py)?;
-    mat_out(py, r)
+    let r = dmpkit_core::scaling_rotation(&a, &b, &spec, p.as_ref())?;
+    Ok(out2(py, r.transpose().as_slice().to_vec(), 3)?)
+}
+
+/// The minimal rotation taking unit `n_d` to unit `n` in any dimension (the generalised
+/// Rodrigues formula of `free`), `(D, D)`.
+#[pyfunction]
+fn free_rotation_nd<'py>(
+    py: Python<'py>,
+    n_d: PyReadonlyArray1<'py, f64>,
+    n: PyReadonlyArray1<'py, f64>,
+) -> Res<Bound<'py, PyArray2<f64>>> {
+    let (a, b) = (convert::slice1(&n_d), convert::slice1(&n));
+    if a.len() != b.len() || a.is_empty() {
+        return Err(errors::bad(
+            "new_dir",
+            format!("expected {} values like demo_dir, got {}", a.len(), b.len()),
+        )
+        .into());
+    }
+    let (a, b) = (
+        nalgebra::DVector::from_column_slice(&a),
+        nalgebra::DVector::from_column_slice(&b),
+    );
+    let mut r = nalgebra::DMatrix::zeros(a.len(), a.len());
+    dmpkit_core::free_rotation_nd(&a, &b, &mut r);
+    Ok(out2(py, r.transpose().as_slice().to_vec(), a.len())?)
 }
 
 /// Reads a model file's text (FORMAT.md) into the engine of its kind.
 #[pyfunction]
-fn model_from_json(py: Python<'_>, text: &str) -> PyResult<Py<PyAny>> {
+fn model_from_json(py: Python<'_>, text: &str) -> Res<Py<PyAny>> {
     use dmpkit_core::Model;
-    Ok(match dmpkit_core::from_json(text).map_err(to_py)? {
+    Ok(match dmpkit_core::from_json(text)? {
         Model::Position(inner) => Py::new(
             py,
-            position::PositionEngine {
+            point::PositionEngine {
+                inner: Shared::new(inner),
+            },
+        )?
+        .into_any(),
+        Model::Dmp(inner) => Py::new(
+            py,
+            point::DmpEngine {
                 inner: Shared::new(inner),
             },
         )?
@@ -72,7 +107,7 @@ fn get_memory_limit() -> u64 {
 #[pyfunction]
 fn set_memory_limit(nbytes: &Bound<'_, PyAny>) -> PyResult<u64> {
     let n: u64 = nbytes.extract().map_err(|_| {
-        convert::bad(
+        errors::bad(
             "nbytes",
             "must be an integer number of bytes in [1, 2**64 - 1]".into(),
         )
@@ -82,9 +117,11 @@ fn set_memory_limit(nbytes: &Bound<'_, PyAny>) -> PyResult<u64> {
 
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    convert::init_main_thread(m.py())?;
-    m.add_class::<position::PositionEngine>()?;
-    m.add_class::<position::PositionRunner>()?;
+    errors::init_main_thread(m.py())?;
+    m.add_class::<point::PositionEngine>()?;
+    m.add_class::<point::PositionRunner>()?;
+    m.add_class::<point::DmpEngine>()?;
+    m.add_class::<point::DmpRunner>()?;
     m.add_class::<orientation::OrientationEngine>()?;
     m.add_class::<orientation::OrientationRunner>()?;
     m.add_class::<cartesian::CartesianEngine>()?;
@@ -92,10 +129,11 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<cartesian::CartesianPositionView>()?;
     m.add_class::<cartesian::CartesianOrientationView>()?;
     m.add_function(wrap_pyfunction!(scaling_rotation, m)?)?;
+    m.add_function(wrap_pyfunction!(free_rotation_nd, m)?)?;
     m.add_function(wrap_pyfunction!(model_from_json, m)?)?;
     m.add_function(wrap_pyfunction!(get_memory_limit, m)?)?;
     m.add_function(wrap_pyfunction!(set_memory_limit, m)?)?;
-    m.add("FORMAT_VERSION", dmpkit_core::serde::FORMAT_VERSION)?;
+    m.add("FORMAT_VERSION", dmpkit_core::FORMAT_VERSION)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("FORMULATIONS", Formulation::NAMES.to_vec())?;
     m.add("TRAIN_METHODS", TrainMethod::NAMES.to_vec())?;

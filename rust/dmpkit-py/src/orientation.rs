@@ -1,14 +1,15 @@
 //! `OrientationEngine` / `OrientationRunner`: thin newtypes over the core's orientation DMP.
 
-use dmpkit_core::{OrientationDmp, OrientationFit, OrientationRunner as CoreRunner};
+use dmpkit_core::{OrientationDmp, OrientationFit, OrientationRunner as CoreRunner, Trained, U3};
 use numpy::{PyArray1, PyArray2, PyArray3, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
 
 use crate::convert::{
-    exec_options, long_call, out1, out2, out3, quat4, quat4_any, real, rows, rows_out, slice1,
-    to_py, vec_out, RotationArg, Shared,
+    config, exec_options, out1, out2, out3, quat4, quat4_any, quats, real, slice1, step_into,
+    vec_out, RotationArg, Shared,
 };
-use crate::position::config;
+use crate::errors::{long_call, to_py, Res};
+use crate::fitted::part_getters;
 
 type Traj<'py> = (
     Bound<'py, PyArray1<f64>>,
@@ -41,7 +42,12 @@ impl OrientationEngine {
             })
         })
     }
+    fn with_sys<R>(&self, g: impl FnOnce(&Trained<U3>) -> R) -> PyResult<R> {
+        self.with_fit(|f| g(&f.sys))
+    }
 }
+
+part_getters!(OrientationEngine);
 
 #[pymethods]
 impl OrientationEngine {
@@ -56,7 +62,7 @@ impl OrientationEngine {
         train: &str,
         ridge: f64,
         kernel_width: f64,
-    ) -> PyResult<Self> {
+    ) -> Res<Self> {
         let cfg = config(
             n_kernels,
             alpha_z,
@@ -81,7 +87,7 @@ impl OrientationEngine {
         tau_demo: Option<f64>,
     ) -> PyResult<Vec<String>> {
         let t = slice1(&t);
-        let q = rows::<[f64; 4]>(&q, 4, "q")?;
+        let q = quats(&q, "q")?;
         let mut model = self.inner.get();
         let warnings = long_call(py, || model.fit(&t, &q, tau_demo))?;
         self.inner.set(model);
@@ -89,33 +95,15 @@ impl OrientationEngine {
     }
 
     /// The model in the versioned JSON format of FORMAT.md.
-    fn to_json(&self) -> PyResult<String> {
-        dmpkit_core::to_json(&dmpkit_core::Model::Orientation(self.inner.get())).map_err(to_py)
+    fn to_json(&self) -> Res<String> {
+        Ok(dmpkit_core::to_json(&dmpkit_core::Model::Orientation(
+            self.inner.get(),
+        ))?)
     }
 
     #[getter]
     fn fitted(&self) -> bool {
         self.inner.with(|d| d.fitted().is_some())
-    }
-    #[getter]
-    fn weights<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        self.with_fit(|f| rows_out(py, &f.sys.weights))?
-    }
-    #[getter]
-    fn centers<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        self.with_fit(|f| PyArray1::from_slice(py, &f.sys.basis.centers))
-    }
-    #[getter]
-    fn widths<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        self.with_fit(|f| PyArray1::from_slice(py, &f.sys.basis.widths))
-    }
-    #[getter]
-    fn tau_demo(&self) -> PyResult<f64> {
-        self.with_fit(|f| f.sys.tau_demo)
-    }
-    #[getter]
-    fn duration_demo(&self) -> PyResult<f64> {
-        self.with_fit(|f| f.sys.duration_demo)
     }
     #[getter]
     fn demo_start<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
@@ -127,18 +115,7 @@ impl OrientationEngine {
     }
     #[getter]
     fn demo_initial_error<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        self.with_fit(|f| vec_out(py, f.initial_error))
-    }
-    #[getter]
-    fn demo_initial_velocity<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        self.with_fit(|f| vec_out(py, f.sys.initial_velocity))
-    }
-    #[getter]
-    fn demo_plane_normal<'py>(
-        &self,
-        py: Python<'py>,
-    ) -> PyResult<Option<Bound<'py, PyArray1<f64>>>> {
-        self.with_fit(|f| f.sys.plane_normal.map(|n| vec_out(py, n)))
+        self.with_fit(|f| vec_out(py, f.initial_error.as_slice()))
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -154,7 +131,7 @@ impl OrientationEngine {
         integrator: &str,
         initial_velocity: &str,
         branch: &str,
-    ) -> PyResult<Traj<'py>> {
+    ) -> Res<Traj<'py>> {
         let (a, b) = (quat4(&q_start, "q_start")?, quat4(&q_goal, "q_goal")?);
         let opts = exec_options(tau, &rotation, integrator, initial_velocity, branch)?;
         let inner = self.inner.get();
@@ -182,9 +159,9 @@ impl OrientationEngine {
         integrator: &str,
         initial_velocity: &str,
         branch: &str,
-    ) -> PyResult<BatchTraj<'py>> {
-        let a = rows::<[f64; 4]>(&q_starts, 4, "q_starts")?;
-        let b = rows::<[f64; 4]>(&q_goals, 4, "q_goals")?;
+    ) -> Res<BatchTraj<'py>> {
+        let a = quats(&q_starts, "q_starts")?;
+        let b = quats(&q_goals, "q_goals")?;
         let opts = exec_options(tau, &rotation, integrator, initial_velocity, branch)?;
         let inner = self.inner.get();
         let n = a.len();
@@ -201,6 +178,7 @@ impl OrientationEngine {
     }
 
     #[allow(clippy::too_many_arguments)]
+    #[allow(clippy::too_many_arguments)]
     fn start(
         &self,
         q_start: PyReadonlyArray1<'_, f64>,
@@ -210,11 +188,11 @@ impl OrientationEngine {
         integrator: &str,
         initial_velocity: &str,
         branch: &str,
-    ) -> PyResult<OrientationRunner> {
+    ) -> Res<OrientationRunner> {
         let (a, b) = (quat4(&q_start, "q_start")?, quat4(&q_goal, "q_goal")?);
         let opts = exec_options(tau, &rotation, integrator, initial_velocity, branch)?;
         Ok(OrientationRunner {
-            inner: self.inner.with(|d| d.start(a, b, &opts)).map_err(to_py)?,
+            inner: self.inner.with(|d| d.start(a, b, &opts))?,
         })
     }
 }
@@ -223,45 +201,46 @@ impl OrientationEngine {
 #[pyclass(module = "dmpkit._core", name = "OrientationRunner")]
 #[derive(Clone)]
 pub struct OrientationRunner {
+    /// The core runner.
     pub inner: CoreRunner,
 }
 
 #[pymethods]
 impl OrientationRunner {
-    fn step(&mut self, dt: &Bound<'_, PyAny>) -> PyResult<()> {
-        self.inner.step(real(dt, "dt")?).map_err(to_py)
+    fn step(&mut self, dt: &Bound<'_, PyAny>) -> Res<()> {
+        Ok(self.inner.step(real(dt, "dt")?)?)
     }
 
     /// Advances by `dt` and writes `quat (4), omega (3), omega_dot (3), phase` into `out` (11,).
-    fn step_into(&mut self, dt: &Bound<'_, PyAny>, out: &Bound<'_, PyAny>) -> PyResult<()> {
-        crate::convert::step_into::<11>(dt, out, |dt, o| {
+    fn step_into(&mut self, dt: &Bound<'_, PyAny>, out: &Bound<'_, PyAny>) -> Res<()> {
+        step_into(dt, out, 11, |dt, o| {
             self.inner.step(dt)?;
-            self.inner.write_state(o);
+            let mut buf = [0.0; 11];
+            self.inner.write_state(&mut buf);
+            o.copy_from_slice(&buf);
             Ok(())
         })
     }
 
-    fn set_goal(&mut self, q_goal: &Bound<'_, PyAny>) -> PyResult<()> {
-        self.inner
-            .set_goal(quat4_any(q_goal, "q_goal")?)
-            .map_err(to_py)
+    fn set_goal(&mut self, q_goal: &Bound<'_, PyAny>) -> Res<()> {
+        Ok(self.inner.set_goal(quat4_any(q_goal, "q_goal")?)?)
     }
 
     #[getter]
     fn quat<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        PyArray1::from_slice(py, &self.inner.sample().0.to_array())
+        vec_out(py, &self.inner.sample().0.to_array())
     }
     #[getter]
     fn omega<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        vec_out(py, self.inner.sample().1)
+        vec_out(py, self.inner.sample().1.as_slice())
     }
     #[getter]
     fn omega_dot<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        vec_out(py, self.inner.sample().2)
+        vec_out(py, self.inner.sample().2.as_slice())
     }
     #[getter]
     fn error<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        vec_out(py, self.inner.error())
+        vec_out(py, self.inner.error().as_slice())
     }
     #[getter]
     fn phase(&self) -> f64 {
@@ -273,7 +252,7 @@ impl OrientationRunner {
     }
     #[getter]
     fn goal<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        PyArray1::from_slice(py, &self.inner.goal().to_array())
+        vec_out(py, &self.inner.goal().to_array())
     }
     #[getter]
     fn tau(&self) -> f64 {

@@ -1,0 +1,304 @@
+//! `PositionEngine` / `PositionRunner` (3-D) and `DmpEngine` / `DmpRunner` (any dimension):
+//! thin newtypes over the core's point DMPs, written once for both.
+
+use dmpkit_core::{Dmp, Dyn, Model, PointFit, Runner, Trained, U3};
+use numpy::{PyArray1, PyArray2, PyArray3, PyReadonlyArray1, PyReadonlyArray2};
+use pyo3::prelude::*;
+
+use crate::convert::{
+    config, exec_options, out1, out2, out3, real, real_vector_any, slice1, slice2, step_into,
+    vec_out, RotationArg, Shared,
+};
+use crate::errors::{long_call, to_py, Res};
+use crate::fitted::part_getters;
+
+type Traj<'py> = (
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyArray1<f64>>,
+);
+type BatchTraj<'py> = (
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray3<f64>>,
+    Bound<'py, PyArray3<f64>>,
+    Bound<'py, PyArray3<f64>>,
+    Bound<'py, PyArray1<f64>>,
+);
+
+/// An engine and its runner for points of dimension `$dim`.
+macro_rules! point_classes {
+    ($engine:ident, $ename:literal, $runner:ident, $rname:literal, $dim:ty, $model:path) => {
+        /// A point DMP engine (see ARCHITECTURE.md "The engine interface").
+        #[pyclass(module = "dmpkit._core", name = $ename, frozen)]
+        pub struct $engine {
+            /// The core model.
+            pub inner: Shared<Dmp<$dim>>,
+        }
+
+        impl $engine {
+            fn with_fit<R>(&self, g: impl FnOnce(&PointFit<$dim>) -> R) -> PyResult<R> {
+                self.inner
+                    .with(|d| d.fitted().map(g))
+                    .ok_or_else(|| to_py(dmpkit_core::DmpError::NotFitted { what: "DMP" }))
+            }
+            fn with_sys<R>(&self, g: impl FnOnce(&Trained<$dim>) -> R) -> PyResult<R> {
+                self.with_fit(|f| g(&f.sys))
+            }
+        }
+
+        part_getters!($engine);
+
+        #[pymethods]
+        impl $engine {
+            #[new]
+            #[allow(clippy::too_many_arguments)]
+            fn new(
+                n_kernels: i64,
+                alpha_z: f64,
+                beta_z: f64,
+                alpha_x: f64,
+                formulation: &str,
+                train: &str,
+                ridge: f64,
+                kernel_width: f64,
+            ) -> Res<Self> {
+                let cfg = config(
+                    n_kernels,
+                    alpha_z,
+                    beta_z,
+                    alpha_x,
+                    formulation,
+                    train,
+                    ridge,
+                    kernel_width,
+                )?;
+                Ok($engine {
+                    inner: Shared::new(Dmp::new(cfg)),
+                })
+            }
+
+            /// Fits `t (T,)`, `y (T, D)`; the arrays are read in place while the GIL is
+            /// released.
+            #[pyo3(signature = (t, y, y_dot=None, y_ddot=None, tau_demo=None))]
+            fn fit(
+                &self,
+                py: Python<'_>,
+                t: PyReadonlyArray1<'_, f64>,
+                y: PyReadonlyArray2<'_, f64>,
+                y_dot: Option<PyReadonlyArray2<'_, f64>>,
+                y_ddot: Option<PyReadonlyArray2<'_, f64>>,
+                tau_demo: Option<f64>,
+            ) -> PyResult<Vec<String>> {
+                let t = slice1(&t);
+                let fixed = <$dim as dmpkit_core::Dim>::try_to_usize();
+                let (y, rows, d) = slice2(&y, fixed, "y")?;
+                if rows != t.len() {
+                    return Err(crate::errors::bad(
+                        "y",
+                        format!("expected {} rows (one per time stamp), got {rows}", t.len()),
+                    ));
+                }
+                let yd = y_dot
+                    .as_ref()
+                    .map(|a| slice2(a, Some(d), "y_dot"))
+                    .transpose()?;
+                let ydd = y_ddot
+                    .as_ref()
+                    .map(|a| slice2(a, Some(d), "y_ddot"))
+                    .transpose()?;
+                let mut model = self.inner.get();
+                let warnings = long_call(py, || {
+                    model.fit(
+                        &t,
+                        &y,
+                        yd.as_ref().map(|v| &v.0[..]),
+                        ydd.as_ref().map(|v| &v.0[..]),
+                        tau_demo,
+                    )
+                })?;
+                self.inner.set(model);
+                Ok(warnings)
+            }
+
+            /// The model in the versioned JSON format of FORMAT.md.
+            fn to_json(&self) -> Res<String> {
+                Ok(dmpkit_core::to_json(&$model(self.inner.get()))?)
+            }
+
+            #[getter]
+            fn fitted(&self) -> bool {
+                self.inner.with(|d| d.fitted().is_some())
+            }
+            /// D: the fitted dimension, or None before a fit of a model of any dimension.
+            #[getter]
+            fn n_dims(&self) -> Option<usize> {
+                self.inner.with(|d| d.dims())
+            }
+            #[getter]
+            fn demo_start<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+                self.with_fit(|f| vec_out(py, f.start.as_slice()))
+            }
+            #[getter]
+            fn demo_goal<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+                self.with_fit(|f| vec_out(py, f.goal.as_slice()))
+            }
+
+            #[allow(clippy::too_many_arguments)]
+            fn rollout<'py>(
+                &self,
+                py: Python<'py>,
+                start: PyReadonlyArray1<'py, f64>,
+                goal: PyReadonlyArray1<'py, f64>,
+                dt: f64,
+                tau: Option<f64>,
+                duration: Option<f64>,
+                rotation: RotationArg<'py>,
+                integrator: &str,
+                initial_velocity: &str,
+            ) -> Res<Traj<'py>> {
+                let (s, g) = (slice1(&start), slice1(&goal));
+                let opts = exec_options(tau, &rotation, integrator, initial_velocity, "demo")?;
+                let inner = self.inner.get();
+                let tr = long_call(py, || inner.rollout(&s, &g, dt, duration, &opts))?;
+                let d = tr.dims;
+                Ok((
+                    out1(py, tr.t),
+                    out2(py, tr.pos, d)?,
+                    out2(py, tr.vel, d)?,
+                    out2(py, tr.acc, d)?,
+                    out1(py, tr.phase),
+                ))
+            }
+
+            #[allow(clippy::too_many_arguments)]
+            fn rollout_batch<'py>(
+                &self,
+                py: Python<'py>,
+                starts: PyReadonlyArray2<'py, f64>,
+                goals: PyReadonlyArray2<'py, f64>,
+                dt: f64,
+                tau: Option<f64>,
+                duration: Option<f64>,
+                rotation: RotationArg<'py>,
+                integrator: &str,
+                initial_velocity: &str,
+            ) -> Res<BatchTraj<'py>> {
+                let d = self.inner.with(|m| m.dims());
+                let (s, b, _) = slice2(&starts, d, "starts")?;
+                let (g, _, _) = slice2(&goals, d, "goals")?;
+                let opts = exec_options(tau, &rotation, integrator, initial_velocity, "demo")?;
+                let inner = self.inner.get();
+                let tr = long_call(py, || inner.rollout_batch(&s, &g, dt, duration, &opts))?;
+                let (k, d) = (tr.t.len(), tr.dims);
+                Ok((
+                    out1(py, tr.t),
+                    out3(py, tr.pos, b, k, d)?,
+                    out3(py, tr.vel, b, k, d)?,
+                    out3(py, tr.acc, b, k, d)?,
+                    out1(py, tr.phase),
+                ))
+            }
+
+            fn start(
+                &self,
+                start: PyReadonlyArray1<'_, f64>,
+                goal: PyReadonlyArray1<'_, f64>,
+                tau: Option<f64>,
+                rotation: RotationArg<'_>,
+                integrator: &str,
+                initial_velocity: &str,
+            ) -> Res<$runner> {
+                let (s, g) = (slice1(&start), slice1(&goal));
+                let opts = exec_options(tau, &rotation, integrator, initial_velocity, "demo")?;
+                Ok($runner {
+                    inner: self.inner.with(|d| d.start(&s, &g, &opts))?,
+                })
+            }
+        }
+
+        /// A point DMP stepped inside a control loop; `step` does not allocate.
+        #[pyclass(module = "dmpkit._core", name = $rname)]
+        #[derive(Clone)]
+        pub struct $runner {
+            /// The core runner.
+            pub inner: Runner<$dim>,
+        }
+
+        #[pymethods]
+        impl $runner {
+            /// Advances by `dt` seconds.
+            fn step(&mut self, dt: &Bound<'_, PyAny>) -> Res<()> {
+                Ok(self.inner.step(real(dt, "dt")?)?)
+            }
+
+            /// Advances by `dt` and writes `pos (D), vel (D), acc (D), phase` into `out`
+            /// (3D + 1,).
+            fn step_into(&mut self, dt: &Bound<'_, PyAny>, out: &Bound<'_, PyAny>) -> Res<()> {
+                let n = 3 * self.inner.dims() + 1;
+                step_into(dt, out, n, |dt, o| {
+                    self.inner.step(dt)?;
+                    self.inner.write_state(o);
+                    Ok(())
+                })
+            }
+
+            fn set_goal(&mut self, goal: &Bound<'_, PyAny>) -> Res<()> {
+                let d = self.inner.dims();
+                let g = real_vector_any(goal, "goal", d, &format!("{d} real numbers"))?;
+                Ok(self.inner.set_goal(&g)?)
+            }
+
+            #[getter]
+            fn pos<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+                vec_out(py, self.inner.pos().as_slice())
+            }
+            #[getter]
+            fn vel<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+                vec_out(py, self.inner.vel().as_slice())
+            }
+            #[getter]
+            fn acc<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+                vec_out(py, self.inner.acc().as_slice())
+            }
+            #[getter]
+            fn phase(&self) -> f64 {
+                self.inner.phase()
+            }
+            #[getter]
+            fn t(&self) -> f64 {
+                self.inner.time()
+            }
+            #[getter]
+            fn goal<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+                vec_out(py, self.inner.goal().as_slice())
+            }
+            #[getter]
+            fn tau(&self) -> f64 {
+                self.inner.tau()
+            }
+            #[getter]
+            fn n_dims(&self) -> usize {
+                self.inner.dims()
+            }
+        }
+    };
+}
+
+point_classes!(
+    PositionEngine,
+    "PositionEngine",
+    PositionRunner,
+    "PositionRunner",
+    U3,
+    Model::Position
+);
+point_classes!(
+    DmpEngine,
+    "DMPEngine",
+    DmpRunner,
+    "DMPRunner",
+    Dyn,
+    Model::Dmp
+);
