@@ -11,7 +11,7 @@ use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 use dmpkit_core::{
-    from_json, to_json, DmpConfig, Formulation, Model, OrientationDmp, PositionDmp, TrainMethod,
+    from_json, to_json, Formulation, Model, OrientationDmp, PositionDmp, TrainMethod,
 };
 use nalgebra::Vector3;
 
@@ -60,7 +60,7 @@ fn fit_position(
     y_dot: Option<Vec<Vector3<f64>>>,
     tau_demo: Option<f64>,
 ) -> String {
-    let cfg = DmpConfig::new(
+    let cfg = dmpkit_fuzz::config(
         n_kernels,
         alpha_z,
         beta_z,
@@ -73,7 +73,12 @@ fn fit_position(
     .expect("valid parameters");
     let mut d = PositionDmp::new(cfg);
     let z = y_dot.clone();
-    match d.fit(&t, &y, y_dot.as_deref(), z.as_deref(), tau_demo) {
+    let (yf, ydf, zf) = (
+        dmpkit_fuzz::flat(&y),
+        y_dot.as_deref().map(dmpkit_fuzz::flat),
+        z.as_deref().map(dmpkit_fuzz::flat),
+    );
+    match d.fit(&t, &yf, ydf.as_deref(), zf.as_deref(), tau_demo) {
         Ok(w) => format!("Ok (warnings: {w:?})"),
         Err(e) => format!("Err: {e}"),
     }
@@ -219,11 +224,9 @@ fn main() {
         let t: Vec<f64> = (0..21).map(|k| k as f64 * 0.05).collect();
         let q: Vec<[f64; 4]> = t
             .iter()
-            .map(|&s| {
-                dmpkit_core::so3::quat_exp(Vector3::new(0.4 * s, -0.3 * s, 0.2 * s)).to_array()
-            })
+            .map(|&s| dmpkit_core::quat_exp(Vector3::new(0.4 * s, -0.3 * s, 0.2 * s)).to_array())
             .collect();
-        let cfg = DmpConfig::new(
+        let cfg = dmpkit_fuzz::config(
             3,
             25.0,
             6.25,
@@ -263,10 +266,10 @@ fn main() {
             let q: Vec<[f64; 4]> = t
                 .iter()
                 .map(|&s| {
-                    dmpkit_core::so3::quat_exp(Vector3::new(0.4 * s, -0.3 * s, 0.2 * s)).to_array()
+                    dmpkit_core::quat_exp(Vector3::new(0.4 * s, -0.3 * s, 0.2 * s)).to_array()
                 })
                 .collect();
-            let cfg = DmpConfig::new(
+            let cfg = dmpkit_fuzz::config(
                 3,
                 25.0,
                 6.25,
@@ -281,7 +284,7 @@ fn main() {
             d.fit(&t, &q, None).unwrap();
             let text = to_json(&Model::Orientation(d)).unwrap();
             // replace the goal's scalar part by -f64::MAX
-            let mut doc: dmpkit_core::serde::ModelDoc = serde_json::from_str(&text).unwrap();
+            let mut doc: dmpkit_core::ModelDoc = serde_json::from_str(&text).unwrap();
             doc.orientation.as_mut().unwrap().goal[0] = -f64::MAX;
             let text = serde_json::to_string(&doc).unwrap();
             let Ok(m) = from_json(&text) else {
@@ -298,11 +301,9 @@ fn main() {
         let t: Vec<f64> = (0..21).map(|k| k as f64 * 0.05).collect();
         let q: Vec<[f64; 4]> = t
             .iter()
-            .map(|&s| {
-                dmpkit_core::so3::quat_exp(Vector3::new(0.4 * s, -0.3 * s, 0.2 * s)).to_array()
-            })
+            .map(|&s| dmpkit_core::quat_exp(Vector3::new(0.4 * s, -0.3 * s, 0.2 * s)).to_array())
             .collect();
-        let cfg = DmpConfig::new(
+        let cfg = dmpkit_fuzz::config(
             10,
             25.0,
             6.25,
@@ -335,12 +336,12 @@ fn main() {
         let q: Vec<[f64; 4]> = t
             .iter()
             .map(|&s| {
-                dmpkit_core::so3::quat_exp(Vector3::new(0.4 * s, -0.3 * s, 0.2 * s))
+                dmpkit_core::quat_exp(Vector3::new(0.4 * s, -0.3 * s, 0.2 * s))
                     .to_array()
                     .map(|c| c * 1e200)
             })
             .collect();
-        let cfg = DmpConfig::new(
+        let cfg = dmpkit_fuzz::config(
             10,
             25.0,
             6.25,
@@ -379,7 +380,7 @@ fn main() {
             [-1.0, 0.0, 0.0, 0.0],
             [1.0, 0.0, 0.0, 0.0],
         ];
-        let cfg = DmpConfig::new(
+        let cfg = dmpkit_fuzz::config(
             5,
             25.0,
             6.25,
@@ -416,7 +417,7 @@ fn main() {
             .iter()
             .map(|&s| Vector3::new(s, 0.5 * s * s, (3.0 * s).sin()))
             .collect();
-        let cfg = DmpConfig::new(
+        let cfg = dmpkit_fuzz::config(
             10,
             1.0,
             0.25,
@@ -428,18 +429,12 @@ fn main() {
         )
         .unwrap();
         let mut d = PositionDmp::new(cfg);
-        d.fit(&t, &y, None, None, None).unwrap();
+        d.fit(&t, &dmpkit_fuzz::flat(&y), None, None, None).unwrap();
         let o = dmpkit_core::ExecOptions {
             integrator: dmpkit_core::Integrator::Rk4,
             ..Default::default()
         };
-        match d.rollout(
-            &Vector3::zeros(),
-            &Vector3::new(1.0, 0.5, 0.1),
-            1.0,
-            None,
-            &o,
-        ) {
+        match d.rollout(&[0.0; 3], &[1.0, 0.5, 0.1], 1.0, None, &o) {
             Err(e) => format!("Err: {e}"),
             Ok(tr) if tr.acc.iter().all(|v| v.is_finite()) => "Ok: finite".into(),
             Ok(tr) => format!("DIFFERS: non-finite output, acc = {:?}", tr.acc),
@@ -458,7 +453,7 @@ fn main() {
                 Vector3::zeros(),
                 Vector3::new(0.0, -0.1, 0.07),
             ];
-            let cfg = DmpConfig::new(
+            let cfg = dmpkit_fuzz::config(
                 49,
                 25.0,
                 6.25,
@@ -470,7 +465,7 @@ fn main() {
             )
             .unwrap();
             let mut d = PositionDmp::new(cfg);
-            if let Err(e) = d.fit(&t, &y, None, None, Some(0.01)) {
+            if let Err(e) = d.fit(&t, &dmpkit_fuzz::flat(&y), None, None, Some(0.01)) {
                 return format!("Err: {e}");
             }
             let f = d.fitted().unwrap();

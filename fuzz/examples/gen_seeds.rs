@@ -6,7 +6,7 @@
 //! (a plain stable build: no sanitizer, no RUSTC_BOOTSTRAP needed)
 
 use dmpkit_core::{
-    to_json, CartesianDmp, DmpConfig, Formulation, Model, OrientationDmp, PositionDmp, TrainMethod,
+    to_json, CartesianDmp, Formulation, Model, OrientationDmp, PositionDmp, TrainMethod,
 };
 use nalgebra::Vector3;
 
@@ -22,7 +22,7 @@ fn main() {
         .collect();
     let q: Vec<[f64; 4]> = t
         .iter()
-        .map(|&s| dmpkit_core::so3::quat_exp(Vector3::new(0.4 * s, -0.3 * s, 0.2 * s)).to_array())
+        .map(|&s| dmpkit_core::quat_exp(Vector3::new(0.4 * s, -0.3 * s, 0.2 * s)).to_array())
         .collect();
     let mut count = 0;
     let mut write = |name: String, m: Model| {
@@ -36,7 +36,8 @@ fn main() {
     {
         for (ti, tr) in [TrainMethod::Lwr, TrainMethod::Ls].into_iter().enumerate() {
             let n = if ti == 0 { 3 } else { 5 };
-            let cfg = DmpConfig::new(n, 25.0, 6.25, 3.0, f, tr, 1e-3 * ti as f64, 1.0).unwrap();
+            let cfg =
+                dmpkit_fuzz::config(n, 25.0, 6.25, 3.0, f, tr, 1e-3 * ti as f64, 1.0).unwrap();
             let fname = f.name();
             let tname = tr.name();
             let mut p = PositionDmp::new(cfg);
@@ -51,7 +52,7 @@ fn main() {
                     Model::Cartesian(CartesianDmp::new(cfg)),
                 );
             }
-            p.fit(&t, &y, None, None, None).unwrap();
+            p.fit(&t, &dmpkit_fuzz::flat(&y), None, None, None).unwrap();
             write(format!("position_{fname}_{tname}"), Model::Position(p));
             let mut o = OrientationDmp::new(cfg);
             o.fit(&t, &q, None).unwrap();
@@ -60,7 +61,8 @@ fn main() {
                 Model::Orientation(o),
             );
             let mut c = CartesianDmp::new(cfg);
-            c.fit(&t, &y, &q, None, None, Some(1.5)).unwrap();
+            c.fit(&t, &dmpkit_fuzz::flat(&y), &q, None, None, Some(1.5))
+                .unwrap();
             write(format!("cartesian_{fname}_{tname}"), Model::Cartesian(c));
         }
     }

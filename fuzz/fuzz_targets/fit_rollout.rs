@@ -48,15 +48,14 @@ fn run(g: &mut Gen) {
     let Ok(cfg) = ci.build() else { return };
     let mut dmp = PositionDmp::new(cfg);
     assert!(dmp
-        .rollout(
-            &Vector3::zeros(),
-            &Vector3::x(),
-            0.01,
-            None,
-            &Default::default()
-        )
+        .rollout(&[0.0; 3], &[1.0, 0.0, 0.0], 0.01, None, &Default::default())
         .is_err());
-    if let Err(e) = dmp.fit(&t, &y, y_dot.as_deref(), y_ddot.as_deref(), tau_demo) {
+    let (yf, ydf, yddf) = (
+        flat(&y),
+        y_dot.as_deref().map(flat),
+        y_ddot.as_deref().map(flat),
+    );
+    if let Err(e) = dmp.fit(&t, &yf, ydf.as_deref(), yddf.as_deref(), tau_demo) {
         tr!("fit: {e}");
         return;
     }
@@ -73,7 +72,7 @@ fn run(g: &mut Gen) {
     if let Some(v) = &y_ddot {
         base.bounded(&flat(v), 1e6);
     }
-    let delta_d = fit.goal - fit.start;
+    let delta_d: Vector3<f64> = fit.goal - fit.start;
     match ci.formulation {
         Formulation::Original => base.require(delta_d.iter().all(|c| c.abs() >= 1e-3)),
         Formulation::Global => base.require(delta_d.norm() >= 1e-3),
@@ -83,7 +82,7 @@ fn run(g: &mut Gen) {
         stat("fit ok, well-conditioned");
     }
     let s = &fit.sys;
-    expect_finite(base, "weights", &flat(&s.weights), ci);
+    expect_finite(base, "weights", s.weights.as_slice(), ci);
     expect_finite(base, "basis.centers", &s.basis.centers, ci);
     expect_finite(base, "basis.widths", &s.basis.widths, ci);
     expect_finite(base, "initial_velocity", s.initial_velocity.as_slice(), ci);
@@ -120,7 +119,7 @@ fn run(g: &mut Gen) {
         };
         let oi = OptsIn::gen(g);
         let rot = rotation(g, Some((delta_d, goal - start)));
-        let opts = oi.exec(rot);
+        let opts = oi.exec(rot.clone());
         let (tau, dur) = oi.grid(s.tau_demo, s.duration_demo);
         let Some(dt) = pick_dt(g, dur) else { continue };
 
@@ -131,7 +130,7 @@ fn run(g: &mut Gen) {
         rotation_cond(&mut c, &rot);
 
         tr!("rollout: start = {start:?}, goal = {goal:?}, dt = {dt:e}, duration = {:?}, opts = {opts:?}", oi.duration);
-        let traj = dmp.rollout(&start, &goal, dt, oi.duration, &opts);
+        let traj = dmp.rollout(start.as_slice(), goal.as_slice(), dt, oi.duration, &opts);
         if let Ok(tr) = &traj {
             stat(if c.0 {
                 "rollout ok, well-conditioned"
@@ -149,7 +148,7 @@ fn run(g: &mut Gen) {
 
             // A runner stepped with the same dt gives the same samples.
             let mut run = dmp
-                .start(&start, &goal, &opts)
+                .start(start.as_slice(), goal.as_slice(), &opts)
                 .expect("start refused what rollout accepted");
             let mut st = [0.0; 10];
             for k in 0..k1.min(2000) {
@@ -171,7 +170,7 @@ fn run(g: &mut Gen) {
             // A reloaded model reproduces the rollout.
             if let Some(d) = &loaded {
                 let back = d
-                    .rollout(&start, &goal, dt, oi.duration, &opts)
+                    .rollout(start.as_slice(), goal.as_slice(), dt, oi.duration, &opts)
                     .expect("reloaded model refused a rollout");
                 assert!(
                     same(&back.pos, &tr.pos) && same(&back.vel, &tr.vel),
@@ -189,7 +188,7 @@ fn run(g: &mut Gen) {
         let goals: Vec<_> = (0..nb)
             .map(|i| if i == 0 { goal } else { g.vec3() })
             .collect();
-        if let Ok(bt) = dmp.rollout_batch(&starts, &goals, dt, oi.duration, &opts) {
+        if let Ok(bt) = dmp.rollout_batch(&flat(&starts), &flat(&goals), dt, oi.duration, &opts) {
             let k1 = bt.t.len();
             assert_eq!(bt.pos.len(), 3 * k1 * b);
             let mut cb = c;
@@ -212,7 +211,7 @@ fn run(g: &mut Gen) {
         }
 
         // A runner driven by arbitrary steps and goal changes.
-        let Ok(mut run) = dmp.start(&start, &goal, &opts) else {
+        let Ok(mut run) = dmp.start(start.as_slice(), goal.as_slice(), &opts) else {
             continue;
         };
         stat("runner");
@@ -227,7 +226,7 @@ fn run(g: &mut Gen) {
                     [&st[..], r.goal().as_slice()].concat()
                 };
                 let before = snap(&run);
-                if run.set_goal(&ng).is_ok() {
+                if run.set_goal(ng.as_slice()).is_ok() {
                     cr.bounded(ng.as_slice(), 1e4);
                 } else {
                     assert!(

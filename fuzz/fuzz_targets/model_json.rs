@@ -9,12 +9,13 @@
 use std::borrow::Cow;
 
 use dmpkit_core::{
-    from_json, to_json, CartesianDmp, ExecOptions, Formulation, Integrator, Model, OrientationDmp,
-    PositionDmp, RotationSpec,
+    from_json, to_json, CartesianDmp, Dim, Dmp, DynDmp, ExecOptions, Formulation, Integrator,
+    Model, OrientationDmp, RotationSpec, Trained,
 };
-use dmpkit_fuzz::{expect_finite, flat, stat, Cond};
+use dmpkit_fuzz::{expect_finite, stat, Cond};
 use libfuzzer_sys::fuzz_target;
-use nalgebra::Vector3;
+use nalgebra::allocator::Allocator;
+use nalgebra::{DefaultAllocator, Dyn};
 
 fuzz_target!(|data: &[u8]| {
     stat("input");
@@ -27,6 +28,7 @@ fuzz_target!(|data: &[u8]| {
         Model::Position(d) if d.fitted().is_some() => "loaded fitted position",
         Model::Orientation(d) if d.fitted().is_some() => "loaded fitted orientation",
         Model::Cartesian(d) if d.position.fitted().is_some() => "loaded fitted cartesian",
+        Model::Dmp(d) if d.fitted().is_some() => "loaded fitted dmp",
         _ => "loaded unfitted",
     });
     let j1 = to_json(&model).expect("to_json of a loaded model");
@@ -44,16 +46,19 @@ fuzz_target!(|data: &[u8]| {
 
 /// Conditions under which a loaded model's outputs must be finite by default: moderate gains,
 /// kernels near the phase range, bounded weights and demo values.
-fn model_cond(cfg: &dmpkit_core::DmpConfig, sys: &dmpkit_core::system::Trained) -> Cond {
+fn model_cond<D: Dim>(cfg: &dmpkit_core::DmpConfig, sys: &Trained<D>) -> Cond
+where
+    DefaultAllocator: Allocator<D> + Allocator<D, D> + Allocator<D, Dyn>,
+{
     let mut c = Cond::new();
-    c.within(cfg.gains.alpha_z, 1e-2, 1e3)
-        .within(cfg.gains.beta_z, 1e-2, 1e3)
-        .within(cfg.alpha_x, 1e-2, 50.0)
+    c.within(cfg.gains().alpha_z, 1e-2, 1e3)
+        .within(cfg.gains().beta_z, 1e-2, 1e3)
+        .within(cfg.alpha_x(), 1e-2, 50.0)
         .within(sys.tau_demo, 1e-3, 1e3)
         .within(sys.duration_demo, 1e-3, 1e3)
         .bounded(&sys.basis.centers, 10.0)
         .bounded(&sys.basis.widths, 1e100)
-        .bounded(&flat(&sys.weights), 1e100)
+        .bounded(sys.weights.as_slice(), 1e100)
         .bounded(sys.initial_velocity.as_slice(), 1e6);
     c
 }
@@ -61,11 +66,12 @@ fn model_cond(cfg: &dmpkit_core::DmpConfig, sys: &dmpkit_core::system::Trained) 
 /// dt for about 50 steps over the demo's duration, shortened (up to 2000 steps) so that
 /// `dt/τ` stays in the integrators' stability region when it can.
 fn pick_dt(cfg: &dmpkit_core::DmpConfig, tau: f64, dur: f64, c: &mut Cond) -> f64 {
-    let stable = (tau / cfg.gains.alpha_z).min(0.5 * tau / cfg.gains.beta_z);
+    let g = cfg.gains();
+    let stable = (tau / g.alpha_z).min(0.5 * tau / g.beta_z);
     let dt = (dur / 50.0).min(stable);
     let dt = if dur / dt <= 2000.0 { dt } else { dur / 50.0 };
     let h = dt / tau;
-    c.require(h * cfg.gains.alpha_z <= 1.0 && h * cfg.gains.beta_z <= 0.5);
+    c.require(h * g.alpha_z <= 1.0 && h * g.beta_z <= 0.5);
     dt
 }
 
@@ -78,20 +84,35 @@ fn opts(integrator: Integrator) -> ExecOptions {
 
 fn exercise(model: &Model, integrator: Integrator) {
     match model {
-        Model::Position(d) => position(d, integrator),
+        Model::Position(d) => point(d, integrator),
+        Model::Dmp(d) => any_dim(d, integrator),
         Model::Orientation(d) => orientation(d, integrator),
         Model::Cartesian(d) => {
-            position(&d.position, integrator);
+            point(&d.position, integrator);
             orientation(&d.orientation, integrator);
             cartesian(d, integrator);
         }
     }
 }
 
-fn position(d: &PositionDmp, integrator: Integrator) {
+fn any_dim(d: &DynDmp, integrator: Integrator) {
+    if d.fitted().is_none() {
+        assert!(d.start(&[0.0], &[1.0], &opts(integrator)).is_err());
+        return;
+    }
+    point(d, integrator);
+}
+
+fn point<D: Dim>(d: &Dmp<D>, integrator: Integrator)
+where
+    DefaultAllocator: Allocator<D> + Allocator<D, D> + Allocator<D, Dyn>,
+    nalgebra::OVector<f64, D>: Send + Sync,
+    nalgebra::OMatrix<f64, D, D>: Send + Sync,
+    nalgebra::OMatrix<f64, D, Dyn>: Send + Sync,
+{
     let Some(fit) = d.fitted() else {
         assert!(d
-            .start(&Vector3::zeros(), &Vector3::x(), &opts(integrator))
+            .start(&[0.0; 3], &[1.0, 0.0, 0.0], &opts(integrator))
             .is_err());
         return;
     };
@@ -99,14 +120,20 @@ fn position(d: &PositionDmp, integrator: Integrator) {
     let mut c = model_cond(cfg, &fit.sys);
     c.bounded(fit.start.as_slice(), 1e4)
         .bounded(fit.goal.as_slice(), 1e4);
-    if cfg.formulation == Formulation::Global {
-        c.require((fit.goal - fit.start).norm() >= 1e-3);
+    if cfg.formulation() == Formulation::Global {
+        c.require((&fit.goal - &fit.start).norm() >= 1e-3);
     }
     let dt = pick_dt(cfg, fit.sys.tau_demo, fit.sys.duration_demo, &mut c);
     let o = opts(integrator);
-    let shifted = fit.goal + Vector3::new(0.1, -0.2, 0.3);
-    for goal in [fit.goal, shifted] {
-        if let Ok(tr) = d.rollout(&fit.start, &goal, dt, None, &o) {
+    let start: Vec<f64> = fit.start.iter().copied().collect();
+    let goal0: Vec<f64> = fit.goal.iter().copied().collect();
+    let shifted: Vec<f64> = goal0
+        .iter()
+        .enumerate()
+        .map(|(j, v)| v + [0.1, -0.2, 0.3][j % 3])
+        .collect();
+    for goal in [&goal0, &shifted] {
+        if let Ok(tr) = d.rollout(&start, goal, dt, None, &o) {
             stat(if c.0 {
                 "pos rollout ok, well-conditioned"
             } else {
@@ -117,8 +144,8 @@ fn position(d: &PositionDmp, integrator: Integrator) {
             expect_finite(c, "pos.acc", &tr.acc, (fit, dt));
         }
     }
-    if let Ok(mut run) = d.start(&fit.start, &fit.goal, &o) {
-        let mut st = [0.0; 10];
+    if let Ok(mut run) = d.start(&start, &goal0, &o) {
+        let mut st = vec![0.0; 3 * start.len() + 1];
         for k in 0..20 {
             if k == 10 {
                 let _ = run.set_goal(&shifted);
@@ -183,7 +210,7 @@ fn cartesian(d: &CartesianDmp, integrator: Integrator) {
         .bounded(pf.start.as_slice(), 1e4)
         .bounded(pf.goal.as_slice(), 1e4)
         .bounded(of.initial_error.as_slice(), 1e3);
-    if cfg.formulation == Formulation::Global {
+    if cfg.formulation() == Formulation::Global {
         c.require((pf.goal - pf.start).norm() >= 1e-3);
     }
     let dt = pick_dt(cfg, pf.sys.tau_demo, pf.sys.duration_demo, &mut c);
@@ -192,7 +219,16 @@ fn cartesian(d: &CartesianDmp, integrator: Integrator) {
     let o = opts(integrator);
     let (q0, qg) = (of.start.to_array(), of.goal.to_array());
     let r = RotationSpec::Free;
-    if let Ok((p, q)) = d.rollout(&pf.start, &pf.goal, q0, qg, dt, None, &o, &r) {
+    if let Ok((p, q)) = d.rollout(
+        pf.start.as_slice(),
+        pf.goal.as_slice(),
+        q0,
+        qg,
+        dt,
+        None,
+        &o,
+        &r,
+    ) {
         expect_finite(c, "cart.pos", &p.pos, dt);
         expect_finite(c, "cart.quat", &q.quat, dt);
         expect_finite(c, "cart.omega", &q.omega, dt);

@@ -52,7 +52,7 @@ fn quat_demo(g: &mut Gen, n: usize) -> Vec<[f64; 4]> {
                         g.int(-1000, 1000) as f64,
                     ) * 1e-3;
                     let r = r0 + (r1 - r0) * s + d * noise;
-                    let q = dmpkit_core::so3::quat_exp(r * 0.5).to_array();
+                    let q = dmpkit_core::quat_exp(r * 0.5).to_array();
                     let flip = g.int(0, 3) == 0;
                     let scale = if defect && g.int(0, 15) == 15 {
                         [0.0, 1e-7, 3.0, 1e-5][g.usize(0, 3)]
@@ -83,7 +83,7 @@ fn orientation_cond(base: &mut Cond, ci: &ConfigIn, q: &[[f64; 4]], fit: &Orient
     }
     let s = &fit.sys;
     let ctx = ci;
-    expect_finite(*base, "ori.weights", &flat(&s.weights), ctx);
+    expect_finite(*base, "ori.weights", s.weights.as_slice(), ctx);
     expect_finite(*base, "ori.centers", &s.basis.centers, ctx);
     expect_finite(*base, "ori.widths", &s.basis.widths, ctx);
     expect_finite(
@@ -216,12 +216,12 @@ fn orientation_only(
         let qg = pick_quat(g, fit.goal.to_array());
         let oi = OptsIn::gen(g);
         // R_g directions for a valid custom rotation: e_Q,0,d and the new e_Q,0.
-        let dirs = dmpkit_core::so3::Quat::checked_unit(q0, "q0")
-            .and_then(|a| dmpkit_core::so3::Quat::checked_unit(qg, "qg").map(|b| (a, b)))
+        let dirs = dmpkit_core::Quat::checked_unit(q0, "q0")
+            .and_then(|a| dmpkit_core::Quat::checked_unit(qg, "qg").map(|b| (a, b)))
             .ok()
             .map(|(a, b)| (fit.initial_error, fit.exec_frame(a, b, oi.branch).1));
         let rot = rotation(g, dirs);
-        let opts = oi.exec(rot);
+        let opts = oi.exec(rot.clone());
         let (tau, dur) = oi.grid(fit.sys.tau_demo, fit.sys.duration_demo);
         let Some(dt) = pick_dt(g, dur) else { continue };
         let mut c = base;
@@ -358,7 +358,7 @@ fn cartesian(
     let y = g.curve(t.len());
     tr!("cartesian: y = {y:?}");
     let mut dmp = CartesianDmp::new(cfg);
-    if let Err(e) = dmp.fit(t, &y, q, None, None, tau_demo) {
+    if let Err(e) = dmp.fit(t, &flat(&y), q, None, None, tau_demo) {
         tr!("fit: {e}");
         assert!(dmp.position.fitted().is_none() && dmp.orientation.fitted().is_none());
         return;
@@ -376,7 +376,7 @@ fn cartesian(
         Formulation::Bio => &mut base,
     };
     orientation_cond(&mut base, ci, q, &ofit);
-    expect_finite(base, "pos.weights", &flat(&pfit.sys.weights), ci);
+    expect_finite(base, "pos.weights", pfit.sys.weights.as_slice(), ci);
 
     let loaded = match from_json(&to_json(&Model::Cartesian(dmp.clone())).unwrap()) {
         Ok(Model::Cartesian(d)) => Some(d),
@@ -396,12 +396,12 @@ fn cartesian(
         let qg = pick_quat(g, ofit.goal.to_array());
         let oi = OptsIn::gen(g);
         let prot = rotation(g, Some((dd, goal - start)));
-        let dirs = dmpkit_core::so3::Quat::checked_unit(q0, "q0")
-            .and_then(|a| dmpkit_core::so3::Quat::checked_unit(qg, "qg").map(|b| (a, b)))
+        let dirs = dmpkit_core::Quat::checked_unit(q0, "q0")
+            .and_then(|a| dmpkit_core::Quat::checked_unit(qg, "qg").map(|b| (a, b)))
             .ok()
             .map(|(a, b)| (ofit.initial_error, ofit.exec_frame(a, b, oi.branch).1));
         let orot = rotation(g, dirs);
-        let opts = oi.exec(prot);
+        let opts = oi.exec(prot.clone());
         let (tau, dur) = oi.grid(pfit.sys.tau_demo, pfit.sys.duration_demo);
         let Some(dt) = pick_dt(g, dur) else { continue };
         let mut c = base;
@@ -415,7 +415,16 @@ fn cartesian(
         let ctx = (ci, start, goal, q0, qg, dt, &opts, &orot);
 
         tr!("cartesian rollout: start = {start:?}, goal = {goal:?}, q0 = {q0:?}, qg = {qg:?}, dt = {dt:e}, opts = {opts:?}, ori_rotation = {orot:?}");
-        if let Ok((p, o)) = dmp.rollout(&start, &goal, q0, qg, dt, oi.duration, &opts, &orot) {
+        if let Ok((p, o)) = dmp.rollout(
+            start.as_slice(),
+            goal.as_slice(),
+            q0,
+            qg,
+            dt,
+            oi.duration,
+            &opts,
+            &orot,
+        ) {
             stat(if c.0 {
                 "cart rollout ok, well-conditioned"
             } else {
@@ -432,10 +441,10 @@ fn cartesian(
             // The two parts rolled out separately give the same values.
             let sp = dmp
                 .position
-                .rollout(&start, &goal, dt, oi.duration, &opts)
+                .rollout(start.as_slice(), goal.as_slice(), dt, oi.duration, &opts)
                 .expect("position part refused what the Cartesian rollout accepted");
             let o_opts = ExecOptions {
-                rotation: orot,
+                rotation: orot.clone(),
                 ..opts
             };
             let so = dmp
@@ -452,7 +461,16 @@ fn cartesian(
             );
             if let Some(d) = &loaded {
                 let (bp, bo) = d
-                    .rollout(&start, &goal, q0, qg, dt, oi.duration, &opts, &orot)
+                    .rollout(
+                        start.as_slice(),
+                        goal.as_slice(),
+                        q0,
+                        qg,
+                        dt,
+                        oi.duration,
+                        &opts,
+                        &orot,
+                    )
                     .expect("reloaded Cartesian model refused a rollout");
                 assert!(
                     same(&bp.pos, &p.pos) && same(&bo.quat, &o.quat),
@@ -461,7 +479,7 @@ fn cartesian(
             }
         }
 
-        let Ok(mut run) = dmp.start(&start, &goal, q0, qg, &opts, &orot) else {
+        let Ok(mut run) = dmp.start(start.as_slice(), goal.as_slice(), q0, qg, &opts, &orot) else {
             continue;
         };
         let mut cr = c;
@@ -471,7 +489,7 @@ fn cartesian(
                 let nq = pick_quat(g, qg);
                 let mut before = [0.0; 20];
                 run.write_state(&mut before);
-                if run.set_goal(&ng, nq).is_ok() {
+                if run.set_goal(ng.as_slice(), nq).is_ok() {
                     cr.bounded(ng.as_slice(), 1e4)
                         .within(quat_norm(&nq), 1e-3, 1e3);
                 } else {

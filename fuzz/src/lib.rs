@@ -18,7 +18,7 @@ use dmpkit_core::{
     Branch, DmpConfig, ExecOptions, Formulation, InitialVelocity, Integrator, RotationSpec,
     TrainMethod,
 };
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::{DMatrix, Matrix3, Vector3};
 
 /// Largest number of samples a fuzzed rollout may have (keeps executions fast).
 pub const MAX_STEPS: f64 = 20_000.0;
@@ -193,7 +193,7 @@ impl<'a, 'b> Gen<'a, 'b> {
 
     /// `exp(r/2)` with an optional sign flip and a non-unit scale.
     pub fn rotation_quat(&mut self, r: &Vector3<f64>) -> [f64; 4] {
-        let q = dmpkit_core::so3::quat_exp(r * 0.5).to_array();
+        let q = dmpkit_core::quat_exp(r * 0.5).to_array();
         let sign = if self.bool() { -1.0 } else { 1.0 };
         let scale = match self.int(0, 7) {
             7 => 0.0,
@@ -308,16 +308,15 @@ impl ConfigIn {
     }
 
     pub fn build(&self) -> dmpkit_core::Result<DmpConfig> {
-        DmpConfig::new(
-            self.n_kernels,
-            self.alpha_z,
-            self.beta_z,
-            self.alpha_x,
-            self.formulation,
-            self.train,
-            self.ridge,
-            self.kernel_width,
-        )
+        DmpConfig::builder()
+            .n_kernels(self.n_kernels)
+            .gains(self.alpha_z, self.beta_z)
+            .alpha_x(self.alpha_x)
+            .formulation(self.formulation)
+            .train(self.train)
+            .ridge(self.ridge)
+            .kernel_width(self.kernel_width)
+            .build()
     }
 }
 
@@ -468,6 +467,34 @@ pub fn fits(duration: f64, dt: f64) -> bool {
     !valid || (duration / dt + 0.5).floor() <= MAX_STEPS
 }
 
+/// A configuration from positional parameters (the order of the Python constructor).
+#[allow(clippy::too_many_arguments)]
+pub fn config(
+    n_kernels: usize,
+    alpha_z: f64,
+    beta_z: f64,
+    alpha_x: f64,
+    formulation: Formulation,
+    train: TrainMethod,
+    ridge: f64,
+    kernel_width: f64,
+) -> dmpkit_core::Result<DmpConfig> {
+    DmpConfig::builder()
+        .n_kernels(n_kernels)
+        .gains(alpha_z, beta_z)
+        .alpha_x(alpha_x)
+        .formulation(formulation)
+        .train(train)
+        .ridge(ridge)
+        .kernel_width(kernel_width)
+        .build()
+}
+
+/// A 3×3 matrix as the `(D, D)` matrix of a custom rotation spec.
+pub fn custom(m: Matrix3<f64>) -> DMatrix<f64> {
+    DMatrix::from_fn(3, 3, |i, j| m[(i, j)])
+}
+
 /// A rotation spec for `global`'s R_g. `dirs = (n_d, n)`, when known, lets a `Custom` spec be a
 /// valid rotation (the minimal one composed with a drawn turn about `n`).
 pub fn rotation(g: &mut Gen, dirs: Option<(Vector3<f64>, Vector3<f64>)>) -> RotationSpec {
@@ -478,7 +505,7 @@ pub fn rotation(g: &mut Gen, dirs: Option<(Vector3<f64>, Vector3<f64>)>) -> Rota
             exec_normal: g.vec3(),
             demo_normal: if g.bool() { Some(g.vec3()) } else { None },
         },
-        5 => RotationSpec::Custom(Matrix3::from_fn(|_, _| g.num())),
+        5 => RotationSpec::Custom(custom(Matrix3::from_fn(|_, _| g.num()))),
         _ => {
             let spin = g.num();
             match dirs {
@@ -486,12 +513,12 @@ pub fn rotation(g: &mut Gen, dirs: Option<(Vector3<f64>, Vector3<f64>)>) -> Rota
                     match dmpkit_core::scaling_rotation(&nd, &n, &RotationSpec::Free, None) {
                         Ok(r) => {
                             let nn = n.normalize();
-                            RotationSpec::Custom(dmpkit_core::so3::rodrigues(nn, spin) * r)
+                            RotationSpec::Custom(custom(dmpkit_core::rodrigues(nn, spin) * r))
                         }
-                        Err(_) => RotationSpec::Custom(Matrix3::identity()),
+                        Err(_) => RotationSpec::Custom(DMatrix::identity(3, 3)),
                     }
                 }
-                _ => RotationSpec::Custom(Matrix3::identity()),
+                _ => RotationSpec::Custom(DMatrix::identity(3, 3)),
             }
         }
     }

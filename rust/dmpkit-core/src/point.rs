@@ -14,8 +14,7 @@ use crate::execution::{
 };
 use crate::formulation::{Law, TargetMap};
 use crate::interrupt::Ticker;
-use crate::linalg::Columns;
-use crate::linalg::{vector_from, Alloc, DefaultAllocator, Vector};
+use crate::linalg::{vector_from, Alloc, Columns, DefaultAllocator, Matrix, Vector};
 use crate::memory;
 use crate::options::ExecOptions;
 use crate::parallel;
@@ -117,9 +116,6 @@ where
 impl<D: Dim> Dmp<D>
 where
     DefaultAllocator: Alloc<D>,
-    Vector<D>: Send + Sync,
-    Columns<D>: Sync,
-    Execution<D>: Send,
 {
     /// An unfitted DMP.
     pub fn new(config: DmpConfig) -> Self {
@@ -162,6 +158,15 @@ where
         Ok(vector_from(fit.sys.dim(), v))
     }
 
+}
+
+impl<D: Dim> Dmp<D>
+where
+    DefaultAllocator: Alloc<D>,
+    Vector<D>: Send + Sync,
+    Matrix<D>: Send + Sync,
+    Columns<D>: Send + Sync,
+{
     /// Fits the demonstration `t_k, y_k` (SPEC 6): `y` holds `T` samples of `D` values,
     /// row-major, so `D = y.len() / t.len()` (3 for a [`PositionDmp`]); optional `ẏ`, `ÿ` (same
     /// shape) replace the numerical derivatives. Returns warnings (e.g. `original` amplifying a
