@@ -3,7 +3,7 @@
 ``run.step_into(dt, state)`` advances one step without allocating and writes
 ``pos (3), vel (3), acc (3), quat (4, w x y z), omega (3), omega_dot (3), phase`` into ``state``;
 ``run.set_goal`` changes position and orientation goals with position, velocity, orientation and
-angular velocity continuous (SPEC 7).
+angular velocity continuous (math.md §7).
 """
 
 import numpy as np

@@ -30,7 +30,7 @@ def qconj(q):
 
 
 def qexp(r):
-    """exp of (..., 3) vectors: [cos|r|, sin|r| r/|r|] (SPEC 1); qexp(v/2) rotates by v."""
+    """exp of (..., 3) vectors: [cos|r|, sin|r| r/|r|] (math.md §1); qexp(v/2) rotates by v."""
     r = np.asarray(r, float)
     th = np.linalg.norm(r, axis=-1, keepdims=True)
     safe = np.where(th > 0, th, 1.0)

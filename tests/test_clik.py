@@ -1,4 +1,4 @@
-"""CLIK (dmpkit.clik, SPEC 9) on the KUKA LWR 4+ model at 500 Hz: the law step by step, tracking
+"""CLIK (dmpkit.clik, math.md §9) on the KUKA LWR 4+ model at 500 Hz: the law step by step, tracking
 of a global DMP rollout, runners stepped inside the loop, position-only references, limit,
 speed and workbench violations reported (never clipped), the damped inverse at singularities,
 inverse kinematics for q0, and argument errors."""
@@ -19,7 +19,7 @@ from dmpkit.robots.kuka_lwr4 import LWR4_ALPHA, LWR4_D
 
 DT = 0.002  # 500 Hz, the paper's control rate
 
-# Tolerances reached on this motion (observed: 9.1e-5 m, 6.5e-5 rad with the SPEC defaults
+# Tolerances reached on this motion (observed: 9.1e-5 m, 6.5e-5 rad with the defaults of math.md §9
 # K_p = K_o = 10 /s, lambda = 0.01; the error is the O(dt) lag of Euler integration at 500 Hz).
 POS_TOL = 2e-4  # m
 ORI_TOL = 2e-4  # rad

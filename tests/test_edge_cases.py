@@ -4,7 +4,8 @@ than half a turn, 10^6-step runs, tau far from tau_d, dt from 1e-5 to 0.05, star
 changes to the start, quaternion signs and norms, tiny rotations.
 
 Expected values come from outside the execution under test: a reproduction rollout transformed by
-a rotation built here (SPEC 8), a closed-form property, or a second, differently parametrised run.
+a rotation built here (math.md §8), a closed-form property, or a second, differently parametrised
+run.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ import dmpkit
 from dmpkit import _constants
 
 # -- tolerances ---------------------------------------------------------------------------------
-#: SPEC 8: a generalised rollout is a linear transform of the reproduction rollout, equal up to
+#: math.md §8: a generalised rollout is a linear transform of the reproduction rollout, equal up to
 #: round-off accumulated over a few hundred steps (observed ~1e-15); README's bar, relative to
 #: the size of the compared quantity.
 IDENTITY_RTOL = 1e-9
@@ -63,7 +64,7 @@ def half_turn(axis) -> np.ndarray:
 
 
 def spec_free_half_turn_axis(n_d) -> np.ndarray:
-    """SPEC 5: k = n_d x e_j, j = argmin_j |n_d,j| (first index on ties)."""
+    """math.md §5: k = n_d x e_j, j = argmin_j |n_d,j| (first index on ties)."""
     j = int(np.argmin(np.abs(n_d)))
     return unit(np.cross(n_d, np.eye(3)[j]))
 
@@ -95,7 +96,7 @@ def path_angle(traj) -> float:
 
 
 def bio_u(n_samples: int, dt: float, tau: float) -> np.ndarray:
-    """SPEC 8's u(t) for forward Euler: tau u' = v, tau v' = a_z b_z (x - u) - a_z v."""
+    """math.md §8's u(t) for forward Euler: tau u' = v, tau v' = a_z b_z (x - u) - a_z v."""
     az, bz, ax = GAINS["alpha_z"], GAINS["beta_z"], GAINS["alpha_x"]
     h, decay = dt / tau, np.exp(-ax * dt / tau)
     out, u, v, x = np.empty(n_samples), 1.0, 0.0, 1.0
@@ -153,7 +154,7 @@ def test_half_turn_rotation_in_every_mode(n_d):
 @pytest.mark.parametrize("length", [0.3, 1.0, 2.5])
 def test_half_turn_execution_is_the_turned_reproduction(mode, length):
     """goal - start = -length * (g_d - y0_d): y = y0 + s_g R (r - y0_d) with R the half turn
-    built here from SPEC 5 (not from the library)."""
+    built here from math.md §5 (not from the library)."""
     m = pos()
     n_d = unit(DELTA_D)
     if mode == "free":
@@ -173,7 +174,7 @@ def test_half_turn_execution_is_the_turned_reproduction(mode, length):
 
 @pytest.mark.parametrize("mode", ["free", "workbench"])
 def test_half_turn_orientation_execution(mode):
-    """e_Q,0 = -lambda e_Q,0,d: e_Q(t) = lambda R e_r(t) with R the SPEC 5 half turn."""
+    """e_Q,0 = -lambda e_Q,0,d: e_Q(t) = lambda R e_r(t) with R the math.md §5 half turn."""
     m = ori()
     e0d = m.demo_initial_error
     lam = 0.8
@@ -310,7 +311,7 @@ def test_tiny_and_huge_demos_scale_exactly(formulation, lam):
 
 def test_tiny_rotation_demos_are_linear_in_their_size():
     """Demos turning ~1e-6 and ~1e-5 rad: the execution scales with the demo (the small-angle
-    series of SPEC 1 take over), finite and without round-off blow-up."""
+    series of math.md §1 take over), finite and without round-off blow-up."""
     s = (T / T[-1]) ** 3 * (10 - 15 * (T / T[-1]) + 6 * (T / T[-1]) ** 2)
     phi = np.outer(s, [0.8, -0.4, 0.6]) + np.outer(np.sin(np.pi * s), [0.1, 0.0, -0.1])
     runs = {}
@@ -411,7 +412,7 @@ def test_million_step_orientation_and_cartesian_runners_settle():
 @pytest.mark.parametrize("c", [0.01, 0.05, 20.0, 100.0])
 def test_time_scaling_is_exact(c):
     """Execution with tau = c tau_d and dt = c dt_0 is the tau_d execution slowed by c:
-    positions equal, velocities / c, accelerations / c^2 (SPEC 7: only dt/tau is integrated)."""
+    positions equal, velocities / c, accelerations / c^2 (math.md §7: only dt/tau is integrated)."""
     tau_d = pos().tau_demo
     for integrator in ("euler", "rk4"):
         a = pos().rollout(Y0, G, DT, integrator=integrator)
@@ -510,7 +511,7 @@ def test_original_one_shared_coordinate_follows_spec8_in_the_others():
 
 def test_bio_start_equal_goal_moves_and_returns():
     """`bio` does not scale the forcing: with g = y0 it still performs the demo's bump and comes
-    back; SPEC 8: y = r + (g - g_d) + u(t) (g_d - y0_d)."""
+    back; math.md §8: y = r + (g - g_d) + u(t) (g_d - y0_d)."""
     m = pos("bio")
     gen = m.rollout(Y0, Y0, DT)
     rep = m.rollout(Y[0], Y[-1], DT)
@@ -548,7 +549,7 @@ def test_global_refuses_start_equal_goal_everywhere():
 
 
 def test_global_refusal_threshold_is_relative():
-    """SPEC 7: ||g - y0|| <= 1e-6 ||g_d - y0_d|| is refused; just above, the execution is the
+    """math.md §7: ||g - y0|| <= 1e-6 ||g_d - y0_d|| is refused; just above, the execution is the
     tiny scaled reproduction."""
     m = pos()
     with pytest.raises(dmpkit.DMPError):

@@ -339,7 +339,8 @@ case(
     lambda b: fo(b).rollout_batch([Q0, Q0], [QG, np.zeros(4)]),
 )
 
-# -- formulation refusals (SPEC 6, 7) ------------------------------------------------------------
+# -- formulation refusals (math.md §6, 7)
+# ------------------------------------------------------------
 case(
     "original-demo-coordinate-equal",
     r"(?s)'original'.*coordinate y \(index 1\).*formulation='global'",
@@ -375,7 +376,8 @@ case("global-q_goal-equals-q_start-runner", _SAME, lambda b: fo(b).start(QG, QG)
 case("global-cartesian-q_goal-equals-q_start", _SAME, lambda b: fc(b).rollout(Y0, G, Q0, Q0))
 case("global-cartesian-goal-equals-start", _SAME, lambda b: fc(b).rollout(G, G, Q0, QG))
 
-# -- rotation refusals (SPEC 5) -------------------------------------------------------------------
+# -- rotation refusals (math.md §5)
+# -------------------------------------------------------------------
 case(
     "planar-normal-parallel-to-motion",
     r"execution plane normal.*parallel",
@@ -658,12 +660,12 @@ case(
 # -- batches ---------------------------------------------------------------------------------
 case(
     "batch-mismatched-counts",
-    r"^goals: expected 2 rows",
+    r"^goals: 3 goals for 2 starts",
     lambda b: fp(b).rollout_batch(np.zeros((2, 3)), np.ones((3, 3))),
 )
 case(
     "orientation-batch-mismatched-counts",
-    r"^q_goals: expected 2 rows",
+    r"^q_goals: 3 goals for 2 starts",
     lambda b: fo(b).rollout_batch(np.tile(Q0, (2, 1)), np.tile(QG, (3, 1))),
 )
 case(
@@ -769,7 +771,7 @@ def test_no_warning_for_well_separated_coordinates(backend):
 
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_original_executes_with_a_shared_start_goal_coordinate(backend):
-    """SPEC 7: `original` with g_j = y0_j is allowed (that coordinate's forcing is zero)."""
+    """math.md §7: `original` with g_j = y0_j is allowed (that coordinate's forcing is zero)."""
     m = fitted("position", backend, formulation="original")
     goal = with_value(G, 1, Y0[1])
     tr = m.rollout(Y0, goal, 0.01)

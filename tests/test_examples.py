@@ -16,7 +16,11 @@ def test_examples_exist() -> None:
 
 
 @pytest.mark.parametrize("path", EXAMPLES, ids=lambda p: p.name)
-def test_example_runs(path: Path) -> None:
-    res = subprocess.run([sys.executable, str(path)], capture_output=True, text=True, timeout=120)
+def test_example_runs(path: Path, tmp_path: Path) -> None:
+    # examples that write figures take --out; give them the test's own temporary folder
+    extra = ["--out", str(tmp_path)] if "--out" in path.read_text(encoding="utf-8") else []
+    res = subprocess.run(
+        [sys.executable, str(path), *extra], capture_output=True, text=True, timeout=120
+    )
     assert res.returncode == 0, res.stderr
     assert res.stdout.strip(), "an example should print what it shows"

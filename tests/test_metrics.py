@@ -42,7 +42,7 @@ def test_shape_distortion_is_zero_for_a_similarity_transform():
 
 
 def test_shape_distortion_is_invariant_to_moving_the_execution():
-    # global executions are similarity transforms of the reproduction (SPEC 8): same value.
+    # global executions are similarity transforms of the reproduction (math.md §8): same value.
     a = _curve()
     b = a + 0.05 * np.sin(7 * a)
     c = 0.4 * b @ _rot([0, 1, 1], -0.7).T + 3.0
@@ -138,7 +138,7 @@ def test_initial_orientation_error_turns_the_requested_way(long_way):
     q0, qg = q0 / np.linalg.norm(q0), qg / np.linalg.norm(qg)
     e = metrics.initial_orientation_error(q0, qg, long_way)
     assert (np.linalg.norm(e) > math.pi) == long_way
-    turned = quat_mul(quat_exp(0.5 * e), q0)  # exp(e/2) Q0 = +-Q_g (SPEC 1, 7)
+    turned = quat_mul(quat_exp(0.5 * e), q0)  # exp(e/2) Q0 = +-Q_g (math.md §1, 7)
     assert abs(abs(float(turned @ qg)) - 1.0) <= ROUND_OFF
 
 

@@ -1,6 +1,6 @@
 """Property-based tests (hypothesis): the compiled core equals the NumPy reference on random
-inputs; R_g is a rotation taking n_d to n in every mode (and the degenerate draws SPEC 5 calls
-errors raise DMPError); the SPEC 8 identities hold for the Rust core; `global` is frame
+inputs; R_g is a rotation taking n_d to n in every mode (and the degenerate draws math.md §5 calls
+errors raise DMPError); the math.md §8 identities hold for the Rust core; `global` is frame
 independent (rotating and translating the whole scene moves the execution with it) and scale
 invariant, for position, orientation and both together; `original` is not frame independent.
 
@@ -24,10 +24,11 @@ pytestmark = pytest.mark.filterwarnings("ignore::dmpkit.DMPWarning")
 #: Rust vs NumPy reference, relative to the compared quantity's size: the two engines compute the
 #: same formulas in a different order (observed ~1e-13); the project's parity bar (README).
 PARITY_RTOL = 1e-9
-#: Frame independence / scale invariance / SPEC 8, relative to the size of the compared quantity:
+#: Frame independence / scale invariance / math.md §8, relative to the size of the compared
+#: quantity:
 #: the transformed execution is the same linear system in rotated coordinates, so it differs from
 #: the rotated reference only by round-off accumulated over a few hundred steps (observed ~1e-14);
-#: 1e-9 is the README's bar for the SPEC 8 identities.
+#: 1e-9 is the README's bar for the math.md §8 identities.
 FRAME_RTOL = 1e-9
 #: A rotation matrix: orthonormality and det are computed from unit vectors by a few products
 #: (observed ~2e-15); R n_d = n likewise for directions away from the near-antiparallel `free`
@@ -38,7 +39,7 @@ ROTATION_TOL = 1e-12
 #: anything above 5 % is "large", far above round-off.
 NOT_INDEPENDENT_MIN = 0.05
 #: Draws too close to a degenerate configuration are skipped: near n = -n_d the `free` half turn
-#: is chosen with the world axes (SPEC 5: n_d x e_j), hence by construction not frame
+#: is chosen with the world axes (math.md §5: n_d x e_j), hence by construction not frame
 #: independent; near a workbench fallback or a planar normal parallel to n the rotation jumps.
 #: 1e-2 keeps every draw at least ~0.6 degrees away from such a switch.
 DEGENERACY_MARGIN = 1e-2
@@ -146,7 +147,7 @@ def projection_norm(v: np.ndarray, axis: np.ndarray) -> float:
 
 
 def bio_u(n_samples: int, dt: float, tau: float, integrator: str) -> np.ndarray:
-    """SPEC 8: u of tau^2 u'' + a_z tau u' + a_z b_z u = a_z b_z x, u(0) = 1, u'(0) = 0,
+    """math.md §8: u of tau^2 u'' + a_z tau u' + a_z b_z u = a_z b_z x, u(0) = 1, u'(0) = 0,
     integrated with the rollout's scheme (forward Euler or RK4, phase exact at stage times)."""
     az, bz, ax = PARAMS["alpha_z"], PARAMS["beta_z"], PARAMS["alpha_x"]
     h, half, full = dt / tau, np.exp(-ax * dt / (2 * tau)), np.exp(-ax * dt / tau)
@@ -228,7 +229,8 @@ def test_rust_equals_reference_position(
 def test_rust_equals_reference_orientation(
     seed, formulation, integrator, q0, qg, branch, tau_factor
 ):
-    # a start and goal half a turn apart have a round-off-decided sign sigma (SPEC 7); a start at
+    # a start and goal half a turn apart have a round-off-decided sign sigma (math.md §7); a start
+    # at
     # the goal is refused by `global`
     assume(0.05 < abs(q0 @ qg) < 0.999)
     t, q = orientation_demo(seed)
@@ -261,7 +263,8 @@ def test_rust_equals_reference_scaling_rotation(n_d, n, mode, a, b):
     assert_close(r, ref, mode, PARITY_RTOL)
 
 
-# == R_g of SPEC 5 ================================================================================
+# == R_g of math.md §5
+# ================================================================================
 @settings(FAST, max_examples=200)
 @given(n_d=directions, n=directions)
 def test_free_rotation_is_the_minimal_rotation(n_d, n):
@@ -307,7 +310,7 @@ def test_planar_rotation_maps_the_demo_plane_onto_the_execution_plane(n_d, n, p_
     which=st.sampled_from(("exec", "demo")),
 )
 def test_planar_normal_parallel_to_its_direction_is_an_error(n_d, n, along, off, which):
-    """SPEC 5: a plane normal whose projection is <= 1e-6 of its norm is an error."""
+    """math.md §5: a plane normal whose projection is <= 1e-6 of its norm is an error."""
     base, other = (n, n_d) if which == "exec" else (n_d, n)
     ortho = unit(np.cross(base, [0.3, -0.7, 0.2] if abs(base[2]) > 0.5 else [0.0, 0.0, 1.0]))
     bad = along * base + off * abs(along) * ortho
@@ -338,7 +341,8 @@ def test_custom_rotation_accepted_when_valid_refused_otherwise(n_d, n, tilt, ang
         dmpkit.scaling_rotation(n_d, n, flip @ good)
 
 
-# == SPEC 8 identities on the Rust core ==========================================================
+# == math.md §8 identities on the Rust core
+# ==========================================================
 @FAST
 @given(
     seed=seeds,

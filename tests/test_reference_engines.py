@@ -1,4 +1,5 @@
-"""Execution of the NumPy reference engines: SPEC 7 and the SPEC 8 generalisation identities."""
+"""Execution of the NumPy reference engines: math.md §7 and the math.md §8 generalisation
+identities."""
 
 from __future__ import annotations
 
@@ -26,7 +27,7 @@ N_KERNELS = 30
 T_DEMO = np.linspace(0.0, 1.5, 151)
 DT = 0.01
 
-# SPEC 8: the generalised rollout is a linear transform of the reproduction rollout, so the two
+# math.md §8: the generalised rollout is a linear transform of the reproduction rollout, so the two
 # agree to round-off accumulated over a few hundred steps (observed ~1e-14 relative).
 IDENTITY_RTOL = 1e-9
 # Reproduction at the demo's own start/goal is limited by the training error: LWR with 30
@@ -98,7 +99,7 @@ def fitted_orientation(formulation, phi1=PHI_SHORT, train="lwr"):
 
 
 def u_curve(tau, dt, k_steps, integrator):
-    """SPEC 8 bio: τ²ü + α_zτu̇ + α_zβ_zu = α_zβ_z x, u(0) = 1, u̇(0) = 0, same scheme."""
+    """math.md §8 bio: τ²ü + α_zτu̇ + α_zβ_zu = α_zβ_z x, u(0) = 1, u̇(0) = 0, same scheme."""
 
     def acc(u, v, x):  # τ v̇ with v = τ u̇
         return ALPHA_Z * BETA_Z * (x - u) - ALPHA_Z * v
@@ -129,7 +130,7 @@ def _assert_close_rel(a, b, rtol):
 
 
 # --------------------------------------------------------------------------------------------
-# SPEC 8, position
+# math.md §8, position
 # --------------------------------------------------------------------------------------------
 NEW_STARTS_GOALS = [
     (np.array([-0.3, 0.5, 0.1]), np.array([0.4, 0.9, -0.6])),
@@ -185,7 +186,7 @@ def test_generalisations_converge_to_the_goal(formulation):
 
 
 # --------------------------------------------------------------------------------------------
-# SPEC 8, orientation
+# math.md §8, orientation
 # --------------------------------------------------------------------------------------------
 def _short_error(q_goal, q_start):
     p = quat_mul(q_goal, quat_conj(q_start))
@@ -284,7 +285,8 @@ def test_orientation_reproduces_demo(formulation, phi1):
 
 
 def test_long_turn_goes_the_long_way():
-    """A demo turning 1.4π reproduces by turning 1.4π, not the 0.6π short way (SPEC 7 branch)."""
+    """A demo turning 1.4π reproduces by turning 1.4π, not the 0.6π short way (math.md §7
+    branch)."""
     eng = fitted_orientation("global", PHI_LONG)
     demo = orientation_demo(PHI_LONG)
     assert np.linalg.norm(eng.demo_initial_error) > math.pi

@@ -1,4 +1,4 @@
-"""The scaling rotation R_g (SPEC 5) and the demo plane normal of the NumPy reference."""
+"""The scaling rotation R_g (math.md §5) and the demo plane normal of the NumPy reference."""
 
 from __future__ import annotations
 

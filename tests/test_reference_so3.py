@@ -1,4 +1,4 @@
-"""SO(3) helpers of the NumPy reference (SPEC 1 and the SPEC 6 demo branch)."""
+"""SO(3) helpers of the NumPy reference (math.md §1 and the math.md §6 demo branch)."""
 
 from __future__ import annotations
 
@@ -110,7 +110,7 @@ THETAS = [0.0, 1e-5, 1e-3, 0.05, SERIES_ANGLE - 1e-3, SERIES_ANGLE + 1e-3, 0.5, 
 
 @pytest.mark.parametrize("theta0", THETAS)
 def test_jl_matches_finite_difference_of_exp(theta0):
-    """ω = J_l(φ) φ̇ equals 2 vec(Q̇ ⊗ Q̄) for Q = exp(φ/2) (SPEC 1)."""
+    """ω = J_l(φ) φ̇ equals 2 vec(Q̇ ⊗ Q̄) for Q = exp(φ/2) (math.md §1)."""
     phi, phi_dot, _ = _poly_curve(theta0)
     q_plus = quat_exp(0.5 * phi(H_FD))
     q_minus = quat_exp(0.5 * phi(-H_FD))
@@ -124,7 +124,7 @@ def test_jl_matches_finite_difference_of_exp(theta0):
 
 @pytest.mark.parametrize("theta0", THETAS)
 def test_omega_dot_matches_finite_difference_of_omega(theta0):
-    """ω̇ of SPEC 1 equals the time derivative of ω = J_l(φ) φ̇ along a smooth φ(t)."""
+    """ω̇ of math.md §1 equals the time derivative of ω = J_l(φ) φ̇ along a smooth φ(t)."""
     phi, phi_dot, phi_ddot = _poly_curve(theta0)
     h = 1e-5  # ω is evaluated in closed form: a slightly larger step keeps round-off small
     w_plus = omega_from(phi(h), phi_dot(h))
@@ -142,7 +142,7 @@ def test_coefficients_continuous_at_series_angle():
 
 @pytest.mark.parametrize("theta", [0.02, 0.05, 0.08, np.nextafter(SERIES_ANGLE, 0.0)])
 def test_series_agree_with_closed_forms(theta):
-    """Independent restatement of the SPEC 1 closed forms vs the series used below 0.1."""
+    """Independent restatement of the math.md §1 closed forms vs the series used below 0.1."""
     s, c = math.sin(theta), math.cos(theta)
     closed = np.array(
         [
@@ -182,7 +182,7 @@ def test_make_sign_continuous():
               3.7 * math.pi]
 )  # fmt: skip
 def test_demo_error_branch_unwraps_long_turns(total):
-    """A single-axis demo turning `total` rad gives e_k = (total − θ_k) u (SPEC 6 branch).
+    """A single-axis demo turning `total` rad gives e_k = (total − θ_k) u (math.md §6 branch).
 
     Up to 2π the principal 2 log already has the right norm (above π when η < 0); beyond 2π
     only the unwrapping by 2π along the axis recovers it.

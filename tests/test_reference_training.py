@@ -1,4 +1,4 @@
-"""Basis functions, training (SPEC 2, 6) and argument checks of the NumPy reference."""
+"""Basis functions, training (math.md §2, 6) and argument checks of the NumPy reference."""
 
 from __future__ import annotations
 

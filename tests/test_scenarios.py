@@ -1,4 +1,4 @@
-"""The paper's scenarios: shipped demonstrations, what SPEC 8 predicts for each formulation, and
+"""The paper's scenarios: shipped demonstrations, what math.md §8 predicts for each formulation, and
 ``python -m dmpkit reproduce`` end to end."""
 
 from __future__ import annotations
@@ -21,9 +21,9 @@ from dmpkit.reference.so3 import rodrigues
 
 ROOT = Path(__file__).resolve().parents[1]
 
-# SPEC 8: a generalised rollout is an exact transform of the reproduction rollout, to round-off
+# math.md §8: a generalised rollout is an exact transform of the reproduction rollout, to round-off
 # (README tolerance table: 1e-9 of the motion size; observed ~1e-15).
-SPEC8_TOL = 1e-9
+IDENTITY_TOL = 1e-9
 # Training error of the LWR fit, measured as the shape distortion of the reproduction (the DMP
 # from the demo's own start to its goal): observed 0.002 (free, N = 100), 0.009 ("R", N = 80,
 # its sharp turns are smoothed), 0.003 (pouring). 0.02 bounds a fit that reproduces the shape.
@@ -112,7 +112,7 @@ def test_unknown_scenario_is_a_clear_error():
         sc.load_demo("letter_r")
 
 
-# -- what SPEC 8 predicts --------------------------------------------------------------------
+# -- what math.md §8 predicts --------------------------------------------------------------------
 
 
 @pytest.mark.parametrize("name", sorted(sc.SCENARIOS))
@@ -122,7 +122,7 @@ def test_global_keeps_the_demonstrated_shape(outcomes, name):
     # y = y0 + s_g R_g (r - y0_d) is a similarity transform of the reproduction r, so its
     # distortion is the reproduction's: the training error.
     assert mt["reproduction_distortion"] < TRAINING_TOL
-    assert mt["shape_distortion"] == pytest.approx(mt["reproduction_distortion"], rel=SPEC8_TOL)
+    assert mt["shape_distortion"] == pytest.approx(mt["reproduction_distortion"], rel=IDENTITY_TOL)
     if not sc.SCENARIOS[name].orientation_fixed:
         demo = sc.load_demo(name)
         e_demo = metrics.orientation_error(demo.quat, demo.quat[-1])
@@ -138,16 +138,18 @@ def test_reported_global_scaling_is_the_one_executed(outcomes, name):
     o = outcomes[name]["global"]
     mt = o.metrics
     m = mt["s_g"] * _rotation(mt["R_g_axis"], mt["R_g_angle_deg"])
-    predicted = s.start + (o.reproduction.pos - demo.pos[0]) @ m.T  # SPEC 8
+    predicted = s.start + (o.reproduction.pos - demo.pos[0]) @ m.T  # math.md §8
     size = float(np.max(np.abs(o.execution.pos - s.start)))
-    assert np.max(np.abs(o.execution.pos - predicted)) <= SPEC8_TOL * size
+    assert np.max(np.abs(o.execution.pos - predicted)) <= IDENTITY_TOL * size
     assert mt["s_g"] == pytest.approx(
         np.linalg.norm(s.goal - s.start) / np.linalg.norm(demo.pos[-1] - demo.pos[0]), rel=1e-12
     )
     # Speeds scale by s_g exactly (the velocity is s_g R_g times the reproduction's).
     demo_peak = np.max(np.linalg.norm(np.gradient(demo.pos, demo.t, axis=0), axis=1))
     rep_peak = np.max(np.linalg.norm(o.reproduction.vel, axis=1))
-    assert mt["peak_speed_ratio"] == pytest.approx(mt["s_g"] * rep_peak / demo_peak, rel=SPEC8_TOL)
+    assert mt["peak_speed_ratio"] == pytest.approx(
+        mt["s_g"] * rep_peak / demo_peak, rel=IDENTITY_TOL
+    )
 
 
 @pytest.mark.parametrize("name", ["free", "pouring"])
@@ -155,10 +157,10 @@ def test_original_distorts_and_its_scaling_is_per_axis(outcomes, name):
     s, demo = sc.SCENARIOS[name], sc.load_demo(name)
     o = outcomes[name]["original"]
     mt = o.metrics
-    # y = y0 + S_g (r - y0_d) with S_g = diag(g - y0) diag(g_d - y0_d)^-1 (SPEC 8).
+    # y = y0 + S_g (r - y0_d) with S_g = diag(g - y0) diag(g_d - y0_d)^-1 (math.md §8).
     predicted = s.start + (o.reproduction.pos - demo.pos[0]) * np.array(mt["S_g"])
     size = float(np.max(np.abs(o.execution.pos - s.start)))
-    assert np.max(np.abs(o.execution.pos - predicted)) <= SPEC8_TOL * size
+    assert np.max(np.abs(o.execution.pos - predicted)) <= IDENTITY_TOL * size
     assert mt["shape_distortion"] > ORIGINAL_DISTORTION_FACTOR * mt["reproduction_distortion"]
 
 
@@ -172,7 +174,7 @@ def test_planar_r_global_writes_on_the_wall_bio_on_a_table(outcomes):
     s = sc.SCENARIOS["planar_r"]
     by_f = outcomes["planar_r"]
     # The demo lies exactly on z = 0, R_g maps that plane onto y = 0.67: round-off only.
-    assert by_f["global"].metrics["plane_deviation"] <= SPEC8_TOL
+    assert by_f["global"].metrics["plane_deviation"] <= IDENTITY_TOL
     assert by_f["global"].metrics["shape_distortion"] < TRAINING_TOL
     r_g = _rotation(by_f["global"].metrics["R_g_axis"], by_f["global"].metrics["R_g_angle_deg"])
     assert np.allclose(r_g @ [0, 0, 1], [0, -1, 0], atol=1e-12)  # table normal -> wall normal
@@ -230,7 +232,7 @@ def test_reproduce_end_to_end(tmp_path, capsys):
         for mt in by_f.values():
             assert DESIGN_KEYS <= set(mt) and set(mt) == set(sc.METRIC_KEYS)
     assert data["planar_r"]["original"]["encodable"] is False
-    assert data["planar_r"]["global"]["plane_deviation"] <= SPEC8_TOL
+    assert data["planar_r"]["global"]["plane_deviation"] <= IDENTITY_TOL
     assert data["pouring"]["global"]["workbench_penetration"] == 0.0
     table = (tmp_path / "table.txt").read_text(encoding="utf-8")
     assert table in out and "cannot encode: start and goal share z" in table

@@ -320,7 +320,7 @@ fn main() {
         match d.rollout([1e200, 0.0, 0.0, 0.0], q[20], 0.01, None, &o) {
             Err(e) => format!("Err: {e}"),
             Ok(tr) => {
-                // SPEC 7: Q(0) = Q0 exactly, in the caller's sign: here the identity
+                // math.md §7: Q(0) = Q0 exactly, in the caller's sign: here the identity
                 let q0 = &tr.quat[..4];
                 let miss = (q0[0] - 1.0).abs() + q0[1].abs() + q0[2].abs() + q0[3].abs();
                 if miss < 1e-9 {
@@ -372,7 +372,7 @@ fn main() {
     });
 
     // 6. branch = "long" with the goal equal to the start: e_Q,0 = 2 log(-1) = 0 and the whole
-    //    output is -Q0, although SPEC 7 says Q(0) = Q0 in the caller's sign.
+    //    output is -Q0, although math.md §7 says Q(0) = Q0 in the caller's sign.
     run("6 branch=long, q_goal = q_start", || {
         let t = vec![0.0, 0.01, 0.02];
         let q = vec![

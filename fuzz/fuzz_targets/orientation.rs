@@ -118,7 +118,7 @@ fn check_unit(c: Cond, quat: &[f64], what: &str) {
     }
 }
 
-/// SPEC 7: the output starts at the caller's `Q₀` (normalised), in the caller's sign.
+/// math.md §7: the output starts at the caller's `Q₀` (normalised), in the caller's sign.
 ///
 /// Known exception (reported): when the long way round is taken (`branch = "long"`, or "demo"
 /// after a demo that turned more than half a turn) and the goal is the start's rotation

@@ -3,7 +3,7 @@
 Three formulations behind one switch (``formulation=``): ``"original"`` (Ijspeert et al. 2013),
 ``"bio"`` (Hoffmann et al. 2009) and ``"global"`` (Koutras & Doulgeri, RO-MAN 2020), for position
 and unit-quaternion orientation (scalar first: ``w, x, y, z``). The math is the project's
-SPEC.md; the compiled core (``backend="rust"``) and the NumPy reference (``backend="numpy"``,
+docs/math.md; the compiled core (``backend="rust"``) and the NumPy reference (``backend="numpy"``,
 ``dmpkit.reference``) implement it independently and are tested against each other.
 """
 
@@ -19,7 +19,7 @@ from .quaternion import to_scalar_first, to_scalar_last
 from .rotation import Planar, Workbench, scaling_rotation
 from .trajectory import CartesianTrajectory, OrientationTrajectory, PositionTrajectory, Trajectory
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 __all__ = [
     "CartesianDMP",

@@ -170,7 +170,7 @@ def format_table(results: dict[str, dict[str, sc.Outcome]]) -> str:
         "curve e_Q(t). "
         "off plane: largest distance from the task plane. below table: deepest point under the "
         "table z = 0. peak v, peak w: peak linear and angular speed over the demo's. robot: "
-        "CLIK tracking (SPEC 9) from the inverse kinematics of the start pose (seeded at the "
+        "CLIK tracking (math.md §9) from the inverse kinematics of the start pose (seeded at the "
         "robot's home posture); feasible = no joint-limit or speed-limit violation and "
         "tracked; (%) = peak joint speed over its limit."
     )

@@ -1,34 +1,36 @@
-"""Thresholds fixed by SPEC.md, one name each (mirrored in rust/dmpkit-core/src/constants.rs)."""
+"""Thresholds fixed by docs/math.md, one name each (mirrored in
+rust/dmpkit-core/src/constants.rs)."""
 
 from __future__ import annotations
 
-#: Smallest admissible quaternion norm before normalisation (SPEC 1).
+#: Smallest admissible quaternion norm before normalisation (math.md §1).
 QUAT_MIN_NORM = 1e-6
-#: Below this angle the J_l / J_l^-1 / omega_dot coefficients use their series (SPEC 1).
+#: Below this angle the J_l / J_l^-1 / omega_dot coefficients use their series (math.md §1).
 SERIES_ANGLE = 0.1
-#: `original`: a demo coordinate with |Δ_j| <= this * ||Δ|| cannot be encoded (SPEC 6).
+#: `original`: a demo coordinate with |Δ_j| <= this * ||Δ|| cannot be encoded (math.md §6).
 ORIGINAL_REFUSE_REL = 1e-6
-#: `original`: warn when |Δ_j| < this * ||Δ|| (the coordinate is amplified > 100x) (SPEC 6).
+#: `original`: warn when |Δ_j| < this * ||Δ|| (the coordinate is amplified > 100x) (math.md §6).
 ORIGINAL_WARN_REL = 1e-2
-#: `global`: refuse a demo with ||Δ|| <= this * max_k ||y_k - y_0|| (SPEC 6), and an execution
-#: with ||g - y_0|| <= this * ||Δ|| (SPEC 7).
+#: `global`: refuse a demo with ||Δ|| <= this * max_k ||y_k - y_0|| (math.md §6), and an execution
+#: with ||g - y_0|| <= this * ||Δ|| (math.md §7).
 GLOBAL_REFUSE_REL = 1e-6
-#: `free` R_g: n_d and n are treated as parallel when ||n_d x n|| <= this (SPEC 5).
+#: `free` R_g: n_d and n are treated as parallel when ||n_d x n|| <= this (math.md §5).
 FREE_PARALLEL_TOL = 1e-12
-#: `workbench` R_g: identity when ||n - n_d|| <= this (SPEC 5).
+#: `workbench` R_g: identity when ||n - n_d|| <= this (math.md §5).
 WORKBENCH_IDENTITY_TOL = 1e-12
-#: `workbench` R_g: fall back to `free` when ||(I - p p^T) p_W|| <= this (SPEC 5).
+#: `workbench` R_g: fall back to `free` when ||(I - p p^T) p_W|| <= this (math.md §5).
 WORKBENCH_FALLBACK_TOL = 1e-9
-#: `planar` R_g: a plane normal whose projection is <= this * its norm is an error (SPEC 5).
+#: `planar` R_g: a plane normal whose projection is <= this * its norm is an error (math.md §5).
 PLANAR_PROJECTION_TOL = 1e-6
 #: `planar` R_g: |p_d^T A| <= this * sum_k ||y_k - y_0|| ||y_{k+1} - y_k|| means the demo's turning
-#: sense is undefined (a straight line): the caller must give `demo_normal` (SPEC 5, "round-off").
+#: sense is undefined (a straight line): the caller must give `demo_normal` (math.md §5,
+#: "round-off").
 PLANAR_TURN_TOL = 1e-12
-#: `custom` R_g: max|R^T R - I| and |det R - 1| must be <= this (SPEC 5).
+#: `custom` R_g: max|R^T R - I| and |det R - 1| must be <= this (math.md §5).
 CUSTOM_ORTHONORMAL_TOL = 1e-9
-#: `custom` R_g: ||R n_d - n|| must be <= this (SPEC 5).
+#: `custom` R_g: ||R n_d - n|| must be <= this (math.md §5).
 CUSTOM_DIRECTION_TOL = 1e-6
-#: Kernels with shifted activation below this may be skipped in the forcing sum (SPEC 2).
+#: Kernels with shifted activation below this may be skipped in the forcing sum (math.md §2).
 KERNEL_NEGLIGIBLE = 1e-16
 
 #: Largest number of samples a whole-trajectory call returns; longer runs step a runner.

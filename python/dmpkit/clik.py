@@ -1,4 +1,4 @@
-"""Executing DMPs on a robot: closed-loop inverse kinematics (SPEC 9; paper, section VI).
+"""Executing DMPs on a robot: closed-loop inverse kinematics (math.md §9; paper, section VI).
 
 At control step ``k``, with DMP sample ``k`` (desired position ``p_d``, velocity ``ṗ_d``,
 orientation ``Q_d``, angular velocity ``ω_d``) and the robot's pose ``p(q_k), Q(q_k)`` and
@@ -12,7 +12,8 @@ geometric Jacobian ``J(q_k)`` (6 x n, world frame, linear rows first)::
 
 The damped least-squares inverse (Nakamura & Hanafusa 1986; Wampler 1986) is finite at every
 configuration: its gain along a singular direction of ``J`` with singular value ``s`` is
-``s / (s² + λ²) <= 1/(2λ)``. With constant ``λ`` and gains, the defaults are the SPEC's: ``λ =
+``s / (s² + λ²) <= 1/(2λ)``. With constant ``λ`` and gains, the defaults are those of math.md §9:
+``λ =
 0.01`` (m, rad), ``K_p = K_o = 10 s⁻¹``. Nothing is clipped: the joint speeds the law asks for and
 the joint positions it reaches are recorded as they are, and every excursion beyond the robot's
 limits (and below an optional workbench plane) is reported with its time stamps. This is what
@@ -48,7 +49,7 @@ __all__ = [
 #: The kinds of :class:`Violation`, in reporting order.
 VIOLATION_KINDS = ("joint_limit", "velocity_limit", "workbench")
 
-#: Default CLIK gains (s⁻¹) and damping (SPEC 9).
+#: Default CLIK gains (s⁻¹) and damping (math.md §9).
 DEFAULT_KP = 10.0
 DEFAULT_KO = 10.0
 DEFAULT_DAMPING = 0.01
@@ -91,7 +92,7 @@ def _ori_err(
 
 
 def orientation_error(q_desired: Any, q_actual: Any) -> np.ndarray:
-    """The CLIK orientation error ``e_o = 2 log(σ Q_d ⊗ Q̄)`` (SPEC 9).
+    """The CLIK orientation error ``e_o = 2 log(σ Q_d ⊗ Q̄)`` (math.md §9).
 
     Parameters
     ----------
@@ -112,7 +113,7 @@ def orientation_error(q_desired: Any, q_actual: Any) -> np.ndarray:
 
 
 def damped_pinv(jacobian: Any, damping: float = DEFAULT_DAMPING) -> np.ndarray:
-    """Damped least-squares inverse ``J⁺ = Jᵀ (J Jᵀ + λ² I)⁻¹`` (SPEC 9).
+    """Damped least-squares inverse ``J⁺ = Jᵀ (J Jᵀ + λ² I)⁻¹`` (math.md §9).
 
     Parameters
     ----------
@@ -158,7 +159,7 @@ class Violation:
     time : float
         Onset (s): the first sample outside. For ``"velocity_limit"`` the time ``t_k`` of the
         commanded speed ``q̇_k``; for ``"joint_limit"`` the time ``t_{k+1}`` at which ``q_{k+1}``
-        is outside (SPEC 9; ``t_0`` if ``q0`` itself is); for ``"workbench"`` the time of the
+        is outside (math.md §9; ``t_0`` if ``q0`` itself is); for ``"workbench"`` the time of the
         first pose below the plane.
     value : float
         The worst sample of the run: the signed joint speed (rad/s), the joint position (rad),
@@ -531,7 +532,7 @@ def track(
     pos_tol: float = DEFAULT_POS_TOL,
     ori_tol: float = DEFAULT_ORI_TOL,
 ) -> TrackingResult:
-    """Execute a DMP on a robot through closed-loop inverse kinematics (SPEC 9).
+    """Execute a DMP on a robot through closed-loop inverse kinematics (math.md §9).
 
     Implements, at every control step ``k``, ``q̇_k = J⁺ [ṗ_d + K_p (p_d − p); ω_d + K_o e_o]``
     with ``e_o = 2 log(σ Q_d ⊗ Q̄)``, ``J⁺ = Jᵀ (J Jᵀ + λ² I₆)⁻¹`` and ``q_{k+1} = q_k + q̇_k dt``

@@ -2,7 +2,7 @@
 reference), chosen by ``backend=``.
 
 Every array argument is coerced to float64 and checked here, once, for both backends; the
-engines check everything again that depends on the math (SPEC 5-7 refusals).
+engines check everything again that depends on the math (math.md §5–7 refusals).
 """
 
 from __future__ import annotations
@@ -15,6 +15,7 @@ import numpy as np
 from . import _validate as v
 from ._backend import BACKENDS, engines
 from ._constants import BRANCHES, FORMULATIONS, INITIAL_VELOCITIES, INTEGRATORS, TRAIN_METHODS
+from ._errors import DMPError
 from .rotation import RotationLike, rotation_arg
 from .trajectory import CartesianTrajectory, OrientationTrajectory, PositionTrajectory, Trajectory
 
@@ -30,7 +31,7 @@ _PARAMS_DOC = """
     Parameters
     ----------
     n_kernels : int, default 100
-        Number of Gaussian kernels N >= 2, centres equally spaced in time (SPEC 2).
+        Number of Gaussian kernels N >= 2, centres equally spaced in time (math.md §2).
     alpha_z, beta_z : float, default 80, 20
         Transformation-system gains (``alpha_z = 4 beta_z`` is critically damped).
     alpha_x : float, default 4.61
@@ -40,11 +41,11 @@ _PARAMS_DOC = """
         (eqs. 1, 4). ``bio``: Hoffmann et al. 2009 (eqs. 5, 6). ``global``: Koutras & Doulgeri
         2020, forcing scaled by ``s_g R_g`` (eqs. 12, 16), the shape kept globally.
     train : {"lwr", "ls"}, default "lwr"
-        Locally weighted regression (the paper's) or least squares (SPEC 6).
+        Locally weighted regression (the paper's) or least squares (math.md §6).
     ridge : float, default 0
         Ridge regularisation lambda >= 0 for ``train="ls"``.
     kernel_width : float, default 1
-        Scales every kernel's standard deviation (kappa of SPEC 2).
+        Scales every kernel's standard deviation (kappa of math.md §2).
     backend : {"rust", "numpy"}, default "rust"
         The compiled core, or the pure-NumPy reference (slow; for checking).
 """
@@ -55,14 +56,14 @@ _EXEC_DOC = """
     tau : float, optional
         Temporal scaling; default the demo's ``tau_d`` (the demo's speed).
     rotation : "free" or Workbench or Planar or ndarray (3, 3), default "free"
-        How ``global`` chooses R_g (SPEC 5); ignored by ``original`` and ``bio``.
+        How ``global`` chooses R_g (math.md §5); ignored by ``original`` and ``bio``.
     integrator : {"euler", "rk4"}, default "euler"
-        Forward Euler or classic RK4 with the phase exact at the stage times (SPEC 7).
+        Forward Euler or classic RK4 with the phase exact at the stage times (math.md §7).
     duration : float, optional
         Length of the rollout in seconds; default ``T_d tau / tau_d``. The rollout has
         ``K + 1`` samples, ``K = floor(duration / dt + 0.5)``.
     initial_velocity : {"zero", "demo"}, default "zero"
-        ``z0 = 0``, or the demo's initial velocity mapped by the formulation (SPEC 7).
+        ``z0 = 0``, or the demo's initial velocity mapped by the formulation (math.md §7).
 """
 
 
@@ -433,7 +434,11 @@ class DMP(_DMPBase):
         d = self._dims()
         dt_, tau_, dur, integ, iv = self._exec(dt, tau, duration, integrator, initial_velocity)
         s = v.as_rows(starts, "starts", d)
-        g = v.as_rows(goals, "goals", d, s.shape[0])
+        g = v.as_rows(goals, "goals", d)
+        if g.shape[0] != s.shape[0]:
+            raise DMPError(
+                f"goals: {g.shape[0]} goals for {s.shape[0]} starts; give one goal per start"
+            )
         rot = rotation_arg(rotation, dims=d)
         out = self._engine.rollout_batch(s, g, dt_, tau_, dur, rot, integ, iv)
         return self._trajectory(*out)
@@ -506,7 +511,7 @@ class PositionDMP(DMP):
 
 class OrientationDMP(_DMPBase):
     __doc__ = (
-        """A unit-quaternion orientation DMP (SPEC 4, 6, 7). Quaternions are ``w, x, y, z``.
+        """A unit-quaternion orientation DMP (math.md §4, 6, 7). Quaternions are ``w, x, y, z``.
     The demonstration may contain sign flips (they are removed); it may turn more than half a
     turn (the long way is kept by ``branch="demo"``).
 """
@@ -515,7 +520,7 @@ class OrientationDMP(_DMPBase):
     _engine_name = "OrientationEngine"
 
     def fit(self, t: Any, q: Any, tau: float | None = None) -> OrientationDMP:
-        """Learn the demonstration (SPEC 6).
+        """Learn the demonstration (math.md §6).
 
         Parameters
         ----------
@@ -584,7 +589,7 @@ class OrientationDMP(_DMPBase):
         initial_velocity: str = "zero",
         branch: str = "demo",
     ) -> OrientationTrajectory:
-        """Execute from ``q_start`` to ``q_goal`` (SPEC 7).
+        """Execute from ``q_start`` to ``q_goal`` (math.md §7).
 
         Parameters
         ----------
@@ -610,7 +615,7 @@ class OrientationDMP(_DMPBase):
         + _EXEC_DOC
         + (
             """    branch : {"demo", "short", "long"}, default "demo"
-            Turn the short way, the long way, or as the demonstration did (SPEC 7).
+            Turn the short way, the long way, or as the demonstration did (math.md §7).
 
         Returns
         -------
@@ -646,7 +651,11 @@ class OrientationDMP(_DMPBase):
         """
         dt_, tau_, dur, integ, iv = self._exec(dt, tau, duration, integrator, initial_velocity)
         a = v.as_quats(q_starts, "q_starts")
-        b = v.as_quats(q_goals, "q_goals", a.shape[0])
+        b = v.as_quats(q_goals, "q_goals")
+        if b.shape[0] != a.shape[0]:
+            raise DMPError(
+                f"q_goals: {b.shape[0]} goals for {a.shape[0]} starts; give one goal per start"
+            )
         out = self._engine.rollout_batch(
             a,
             b,
@@ -674,7 +683,7 @@ class OrientationDMP(_DMPBase):
         """A runner for a control loop: ``step(dt)``, ``quat``, ``omega``, ``omega_dot``,
         ``error``, ``phase``, ``t``, ``step_into(dt, out)`` with a (11,) buffer
         (``quat, omega, omega_dot, phase``) and ``set_goal(q_goal)`` keeping Q and omega
-        continuous (SPEC 7)."""
+        continuous (math.md §7)."""
         tau_, integ, iv = self._start_options(tau, integrator, initial_velocity)
         return self._engine.start(
             v.as_quat(q_start, "q_start"),
@@ -698,7 +707,7 @@ class CartesianDMP(_DMPBase):
         """Position and orientation DMPs sharing one phase, one tau and one time grid (the
     paper's Cartesian DMP). ``rotation=`` is one spec for both parts or a pair
     ``(position_rotation, orientation_rotation)``; for orientation the directions live in
-    rotation-vector space (SPEC 5).
+    rotation-vector space (math.md §5).
 """
         + _PARAMS_DOC
     )
@@ -726,7 +735,7 @@ class CartesianDMP(_DMPBase):
         y_ddot: Any = None,
         tau: float | None = None,
     ) -> CartesianDMP:
-        """Learn a pose demonstration (SPEC 6).
+        """Learn a pose demonstration (math.md §6).
 
         Parameters
         ----------
@@ -786,7 +795,7 @@ class CartesianDMP(_DMPBase):
         initial_velocity: str = "zero",
         branch: str = "demo",
     ) -> CartesianTrajectory:
-        """Execute a pose motion (SPEC 7).
+        """Execute a pose motion (math.md §7).
 
         Parameters
         ----------

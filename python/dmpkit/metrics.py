@@ -5,7 +5,7 @@ Shape: :func:`shape_distortion` (position paths, or orientation error curves fro
 :func:`orientation_error`). Safety: :func:`plane_deviation`, :func:`workbench_penetration`.
 Speed: :func:`peak_speed_ratio` with :func:`angular_velocity` for a recorded quaternion sequence.
 Scaling: :func:`global_scaling` (``s_g``, ``R_g``), :func:`axis_angle`, :func:`original_scaling`
-(``S_g``), :func:`initial_orientation_error` (``e_Q,0``, SPEC 7). Robot feasibility comes
+(``S_g``), :func:`initial_orientation_error` (``e_Q,0``, math.md §7). Robot feasibility comes
 from :func:`dmpkit.clik.track` (``TrackingResult.counts``, ``.feasible``).
 
 Arrays are float64 with time along axis 0; quaternions ``w, x, y, z``.
@@ -46,7 +46,7 @@ def shape_distortion(demo: Any, execution: Any) -> float:
     the execution from its mean. 0 means the execution is the demonstration moved, turned and
     scaled; the original DMP's per-axis scaling gives large values. The value does not change
     when the execution is moved, turned or scaled, so a ``global`` execution (an exact
-    similarity transform of the reproduction, SPEC 8) has the reproduction's value: the
+    similarity transform of the reproduction, math.md §8) has the reproduction's value: the
     training error.
 
     Only proper rotations are allowed, but a mirrored *planar* curve equals the curve turned
@@ -157,7 +157,7 @@ def workbench_penetration(positions: Any, point: Any, normal: Any) -> float:
 
 
 def _rotation_vectors(q: np.ndarray) -> np.ndarray:
-    """``2 log(Q)`` row by row (SPEC 1): norm in ``[0, 2 pi]``, ``> pi`` when ``eta < 0``."""
+    """``2 log(Q)`` row by row (math.md §1): norm in ``[0, 2 pi]``, ``> pi`` when ``eta < 0``."""
     eps = q[:, 1:]
     s = np.linalg.norm(eps, axis=1)
     angle = np.arctan2(s, q[:, 0])
@@ -167,7 +167,7 @@ def _rotation_vectors(q: np.ndarray) -> np.ndarray:
 
 def angular_velocity(t: Any, quat: Any) -> np.ndarray:
     """World-frame angular velocity of a recorded quaternion sequence, ``omega = 2 vec(Q_dot
-    Q_bar)`` (SPEC 1) with ``Q_dot`` by ``numpy.gradient`` (second order, as training uses).
+    Q_bar)`` (math.md §1) with ``Q_dot`` by ``numpy.gradient`` (second order, as training uses).
 
     Parameters
     ----------
@@ -188,7 +188,7 @@ def angular_velocity(t: Any, quat: Any) -> np.ndarray:
 
 
 def orientation_error(quat: Any, q_goal: Any) -> np.ndarray:
-    """The orientation error curve ``e_Q(t) = 2 log(Q_g' Q_bar(t))`` (SPEC 1, 7): the rotation
+    """The orientation error curve ``e_Q(t) = 2 log(Q_g' Q_bar(t))`` (math.md §1, 7): the rotation
     vector still to turn, 0 at the goal.
 
     The sequence is made sign-continuous and the goal's sign is chosen so that the first error
@@ -215,7 +215,7 @@ def orientation_error(quat: Any, q_goal: Any) -> np.ndarray:
 
 
 def initial_orientation_error(q_start: Any, q_goal: Any, long_way: bool = False) -> np.ndarray:
-    """``e_Q,0 = 2 log(sigma Q_g Q_bar_0)`` (SPEC 7): the rotation vector an orientation DMP
+    """``e_Q,0 = 2 log(sigma Q_g Q_bar_0)`` (math.md §7): the rotation vector an orientation DMP
     turns through, the short way (norm <= pi), or the long way (norm >= pi) when ``long_way``.
 
     The default DMP branch (``branch="demo"``) turns the long way exactly when the
@@ -241,7 +241,7 @@ def initial_orientation_error(q_start: Any, q_goal: Any, long_way: bool = False)
 def global_scaling(
     demo_dir: Any, new_dir: Any, rotation: RotationLike = "free"
 ) -> tuple[float, np.ndarray]:
-    """The ``global`` formulation's ``s_g`` and ``R_g`` (eqs. 13, 17 and SPEC 5).
+    """The ``global`` formulation's ``s_g`` and ``R_g`` (eqs. 13, 17 and math.md §5).
 
     Parameters
     ----------
@@ -298,7 +298,7 @@ def axis_angle(rotation_matrix: Any) -> tuple[np.ndarray, float]:
 
 def original_scaling(demo_dir: Any, new_dir: Any) -> np.ndarray:
     """The ``original`` formulation's per-axis scaling ``S_g = diag(g - y0) diag(g_d - y0_d)^-1``
-    (SPEC 8), as its diagonal.
+    (math.md §8), as its diagonal.
 
     Parameters
     ----------

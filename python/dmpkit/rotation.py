@@ -1,4 +1,4 @@
-"""How the ``global`` formulation chooses its scaling rotation ``R_g`` (SPEC 5, paper IV-A).
+"""How the ``global`` formulation chooses its scaling rotation ``R_g`` (math.md §5, paper IV-A).
 
 ``rotation=`` accepts ``"free"`` (eq. 20), :class:`Workbench` (eqs. 22-23), :class:`Planar`
 (eq. 21) or a ``(3, 3)`` rotation matrix (checked). For a :class:`~dmpkit.CartesianDMP` it may be
@@ -87,7 +87,7 @@ def rotation_arg(rotation: Any, name: str = "rotation", dims: int | None = 3) ->
     if isinstance(rotation, (Workbench, Planar)) and dims is not None and dims != 3:
         raise DMPError(
             f"{name}: {type(rotation).__name__} is a 3-D mode (a plane or a table in space); "
-            f"this model has {dims} dimensions: use 'free' or {shape}"
+            f"this model has {dims} dimension{'' if dims == 1 else 's'}: use 'free' or {shape}"
         )
     if isinstance(rotation, Workbench):
         return ("workbench", _direction(rotation.normal, f"{name}.normal"), None, None)
@@ -136,7 +136,7 @@ def _unit(v: Any, name: str) -> np.ndarray:
 def scaling_rotation(
     demo_dir: Any, new_dir: Any, rotation: RotationLike = "free", backend: str = "rust"
 ) -> np.ndarray:
-    """The scaling rotation ``R_g`` of SPEC 5, with ``R_g n_d = n``.
+    """The scaling rotation ``R_g`` of math.md §5, with ``R_g n_d = n``.
 
     Parameters
     ----------

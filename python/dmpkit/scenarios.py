@@ -424,7 +424,7 @@ def _metrics(
 
 
 def robot_feasibility(s: Scenario, execution: CartesianTrajectory) -> dict[str, Any] | None:
-    """Track the execution with CLIK on the KUKA LWR 4+ model (SPEC 9) and summarise it.
+    """Track the execution with CLIK on the KUKA LWR 4+ model (math.md §9) and summarise it.
 
     This is the one place that talks to :mod:`dmpkit.clik`. The robot stands at the origin of
     the scenario's frame; its start configuration is the inverse kinematics of the execution's

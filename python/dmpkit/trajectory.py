@@ -42,7 +42,7 @@ class PositionTrajectory(Trajectory):
 
 @dataclass(frozen=True)
 class OrientationTrajectory:
-    """An orientation rollout (SPEC 7).
+    """An orientation rollout (math.md §7).
 
     Attributes
     ----------

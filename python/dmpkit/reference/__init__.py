@@ -1,6 +1,7 @@
-"""``dmpkit.reference``: the plain NumPy statement of SPEC.md and the oracle for the tests.
+"""``dmpkit.reference``: the plain NumPy statement of docs/math.md and the oracle for the tests.
 
-Written straight from the SPEC tables, formulation by formulation (position and orientation
+Written straight from the tables of docs/math.md, formulation by formulation (position and
+orientation
 separately, without the algebraic unification of the Rust core), so that agreement between the
 two backends is a real check. It implements the engine interface of ARCHITECTURE.md and raises
 :class:`dmpkit._errors.DMPError` for every refusal. Quaternions are ``w, x, y, z`` (scalar first).

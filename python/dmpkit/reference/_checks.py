@@ -105,7 +105,8 @@ def as_array(name: str, value, shape: tuple) -> np.ndarray:
 
 
 def as_quaternion(name: str, value) -> np.ndarray:
-    """A finite (4,) quaternion ``w, x, y, z`` with norm >= QUAT_MIN_NORM, normalised (SPEC 1)."""
+    """A finite (4,) quaternion ``w, x, y, z`` with norm >= QUAT_MIN_NORM, normalised (math.md
+    §1)."""
     q = as_array(name, value, (4,))
     s = float(np.max(np.abs(q)))
     n = s * float(np.linalg.norm(q / s)) if s > 0 else 0.0  # scaled: no overflow at 1e200
@@ -117,7 +118,7 @@ def as_quaternion(name: str, value) -> np.ndarray:
 
 
 def as_quaternions(name: str, value) -> np.ndarray:
-    """A finite (T, 4) quaternion sequence, each row normalised (SPEC 1)."""
+    """A finite (T, 4) quaternion sequence, each row normalised (math.md §1)."""
     q = as_array(name, value, (-1, 4))
     s = np.max(np.abs(q), axis=1, keepdims=True)
     q = q / np.where(s > 0, s, 1.0)  # scaled first: no overflow for huge components
@@ -285,7 +286,7 @@ def finite_output(arrays, dt: float) -> None:
 def time_grid_size(duration_demo, tau_demo, dt, tau, duration) -> int:
     """Number of steps K of a rollout (ARCHITECTURE.md: ``K = floor(T_d tau/(tau_d dt) + 0.5)``).
 
-    With ``duration`` given, ``K = floor(duration/dt + 0.5)`` (SPEC 7 "Time grid").
+    With ``duration`` given, ``K = floor(duration/dt + 0.5)`` (math.md §7 "Time grid").
     """
     if duration is None:
         k = duration_demo * tau / (tau_demo * dt) + 0.5

@@ -140,12 +140,12 @@ class EngineBase:
 
     @property
     def demo_plane_normal(self) -> np.ndarray | None:
-        """Oriented plane normal of the demo curve (SPEC 5), shape (3,), or ``None``."""
+        """Oriented plane normal of the demo curve (math.md §5), shape (3,), or ``None``."""
         return self._fitted().plane_normal
 
 
 def check_time(t) -> np.ndarray:
-    """``t`` of shape (T,), ``T >= 3``, finite and strictly increasing (SPEC 6)."""
+    """``t`` of shape (T,), ``T >= 3``, finite and strictly increasing (math.md §6)."""
     t = _checks.as_array("t", t, (-1,))
     if t.shape[0] < 3:
         raise DMPError(f"a demonstration needs at least 3 samples, got {t.shape[0]}")
@@ -156,7 +156,7 @@ def check_time(t) -> np.ndarray:
 
 
 def tau_demo_value(tau_demo, duration: float) -> float:
-    """``τ_d``: the given value or ``T_d`` (SPEC 6)."""
+    """``τ_d``: the given value or ``T_d`` (math.md §6)."""
     if tau_demo is None:
         return duration
     return _checks.positive("tau_demo", tau_demo)

@@ -1,6 +1,6 @@
-"""Canonical system and forcing term, written from SPEC.md section 2.
+"""Canonical system and forcing term, written from math.md §2.
 
-This is the readable statement of the SPEC and the oracle for the tests.
+This is the readable statement of docs/math.md and the oracle for the tests.
 """
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ __all__ = ["centers", "forcing_term", "kernels", "phase", "shifted_kernels", "wi
 
 
 def centers(n_kernels: int, alpha_x: float, duration_demo: float, tau_demo: float) -> np.ndarray:
-    """Kernel centres ``c_i = exp(−α_x (T_d/τ_d)(i−1)/(N−1))``, ``i = 1..N`` (SPEC 2).
+    """Kernel centres ``c_i = exp(−α_x (T_d/τ_d)(i−1)/(N−1))``, ``i = 1..N`` (math.md §2).
 
     Returns
     -------
@@ -23,7 +23,8 @@ def centers(n_kernels: int, alpha_x: float, duration_demo: float, tau_demo: floa
 
 
 def widths(c: np.ndarray, kernel_width: float) -> np.ndarray:
-    """Kernel widths ``h_i = 1/(κ (c_{i+1} − c_i))²``, ``h_N = h_{N−1}`` (SPEC 2). Shape (N,)."""
+    """Kernel widths ``h_i = 1/(κ (c_{i+1} − c_i))²``, ``h_N = h_{N−1}`` (math.md §2). Shape
+    (N,)."""
     h = np.empty_like(c)
     with np.errstate(over="ignore", divide="ignore"):  # too narrow kernels: refused by the caller
         h[:-1] = 1.0 / (kernel_width * (c[1:] - c[:-1])) ** 2
@@ -32,12 +33,13 @@ def widths(c: np.ndarray, kernel_width: float) -> np.ndarray:
 
 
 def phase(t, t0: float, alpha_x: float, tau: float) -> np.ndarray:
-    """Exact phase ``x(t) = exp(−α_x (t − t0)/τ)`` of ``τ ẋ = −α_x x``, ``x(t0) = 1`` (SPEC 2)."""
+    """Exact phase ``x(t) = exp(−α_x (t − t0)/τ)`` of ``τ ẋ = −α_x x``, ``x(t0) = 1`` (math.md
+    §2)."""
     return np.exp(-alpha_x * (np.asarray(t, dtype=np.float64) - t0) / tau)
 
 
 def kernels(x, c: np.ndarray, h: np.ndarray) -> np.ndarray:
-    """Unshifted activations ``Ψ_i(x) = exp(−h_i (x − c_i)²)`` (SPEC 2).
+    """Unshifted activations ``Ψ_i(x) = exp(−h_i (x − c_i)²)`` (math.md §2).
 
     Parameters
     ----------
@@ -54,7 +56,7 @@ def kernels(x, c: np.ndarray, h: np.ndarray) -> np.ndarray:
 def shifted_kernels(x: float, c: np.ndarray, h: np.ndarray) -> np.ndarray:
     """Shifted activations ``Ψ̃_i = exp(−h_i (x − c_i)² + m)``, ``m = min_i h_i (x − c_i)²``.
 
-    The largest is exactly 1, so ``Σ_i Ψ̃_i ≥ 1`` never underflows (SPEC 2). Shape (N,).
+    The largest is exactly 1, so ``Σ_i Ψ̃_i ≥ 1`` never underflows (math.md §2). Shape (N,).
     """
     d = h * (float(x) - c) ** 2
     m = float(np.min(d))
@@ -62,7 +64,7 @@ def shifted_kernels(x: float, c: np.ndarray, h: np.ndarray) -> np.ndarray:
 
 
 def forcing_term(x: float, w: np.ndarray, c: np.ndarray, h: np.ndarray) -> np.ndarray:
-    """Forcing term ``F(x) = x Σ_i w_i Ψ̃_i(x) / Σ_i Ψ̃_i(x)`` (SPEC 2, eq. 2).
+    """Forcing term ``F(x) = x Σ_i w_i Ψ̃_i(x) / Σ_i Ψ̃_i(x)`` (math.md §2, eq. 2).
 
     All kernels are summed (no truncation).
 

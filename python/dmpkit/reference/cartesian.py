@@ -1,6 +1,6 @@
 """Cartesian DMP engine: a position and an orientation DMP on one phase and one time grid.
 
-This is the readable statement of SPEC.md and the oracle for the tests.
+This is the readable statement of docs/math.md and the oracle for the tests.
 """
 
 from __future__ import annotations
@@ -47,7 +47,7 @@ class CartesianEngine:
         self._orientation = OrientationEngine(*self._params)
 
     def fit(self, t, y, q, y_dot=None, y_ddot=None, tau_demo=None) -> list[str]:
-        """Fit both parts on one demonstration (SPEC 6).
+        """Fit both parts on one demonstration (math.md §6).
 
         Parameters
         ----------
@@ -122,7 +122,7 @@ class CartesianEngine:
         initial_velocity="zero",
         branch="demo",
     ):
-        """Both rollouts on one grid (SPEC 7).
+        """Both rollouts on one grid (math.md §7).
 
         Returns
         -------
@@ -161,7 +161,7 @@ class CartesianEngine:
         initial_velocity="zero",
         branch="demo",
     ) -> CartesianRunner:
-        """A :class:`CartesianRunner` at the SPEC 7 start state."""
+        """A :class:`CartesianRunner` at the math.md §7 start state."""
         self._check_fitted()
         pos = self._position.start(start, goal, tau, pos_rotation, integrator, initial_velocity)
         ori = self._orientation.start(
@@ -203,7 +203,7 @@ class CartesianRunner:
         out[19] = self.phase
 
     def set_goal(self, goal, q_goal) -> None:
-        """Change both goals (SPEC 7 "Goal change"); nothing changes if either is refused."""
+        """Change both goals (math.md §7 "Goal change"); nothing changes if either is refused."""
         pos_prepared = self._pos._prepare_goal(goal)
         ori_prepared = self._ori._prepare_goal(q_goal)
         self._pos._apply_goal(pos_prepared)

@@ -1,7 +1,7 @@
-"""One integration step of a transformation system and its phase (SPEC 7 "Integrators").
+"""One integration step of a transformation system and its phase (math.md §7 "Integrators").
 
 The system is ``τ ẏ = z``, ``τ ż = r(y, z, x)`` with the phase integrated exactly,
-``x ← x exp(−α_x dt/τ)`` (SPEC 2). ``y`` is a position or an orientation error ``e_Q``.
+``x ← x exp(−α_x dt/τ)`` (math.md §2). ``y`` is a position or an orientation error ``e_Q``.
 """
 
 from __future__ import annotations
@@ -35,7 +35,7 @@ def step(
     Parameters
     ----------
     rhs : callable
-        ``rhs(y, z, x) -> τż`` (shape (3,)), the right-hand side of SPEC 3 or 4.
+        ``rhs(y, z, x) -> τż`` (shape (3,)), the right-hand side of math.md §3 or 4.
     y, z : numpy.ndarray, shape (3,)
     x : float
         Phase.

@@ -1,8 +1,8 @@
-"""Orientation DMP engine (unit quaternions), written from SPEC.md sections 1, 2, 4, 6 and 7.
+"""Orientation DMP engine (unit quaternions), written from math.md §1, 2, 4, 6 and 7.
 
-The three transformation systems of SPEC 4 are written out one by one in the orientation error
+The three transformation systems of math.md §4 are written out one by one in the orientation error
 ``e_Q = 2 log(Q_g' ⊗ Q̄)`` — deliberately not rewritten in the position form the Rust core uses.
-This is the readable statement of the SPEC and the oracle for the tests.
+This is the readable statement of docs/math.md and the oracle for the tests.
 """
 
 from __future__ import annotations
@@ -48,7 +48,7 @@ __all__ = ["OrientationEngine", "OrientationRunner"]
 
 
 def goal_sign(q_goal: np.ndarray, q_start: np.ndarray, e0d_norm: float, branch: str) -> float:
-    """``σ = ±1`` of SPEC 7 "Orientation sign and branch".
+    """``σ = ±1`` of math.md §7 "Orientation sign and branch".
 
     The scalar part of ``σ Q_g ⊗ Q̄₀`` is made non-negative (short way) or non-positive (long
     way); ``branch="demo"`` takes the short way when ``||e_Q,0,d|| <= π``. When the scalar part
@@ -70,7 +70,7 @@ def goal_sign(q_goal: np.ndarray, q_start: np.ndarray, e0d_norm: float, branch: 
 
 
 class _OrientationLaw:
-    """``τż`` of SPEC 4 for one start and goal, with what SPEC 7 fixes at the start."""
+    """``τż`` of math.md §4 for one start and goal, with what math.md §7 fixes at the start."""
 
     def __init__(self, engine: OrientationEngine, fit, q_start, q_goal, rotation, branch):
         self.formulation = engine.formulation
@@ -107,7 +107,7 @@ class _OrientationLaw:
         self.z0_demo = fit.tau_demo * fit.initial_velocity
 
     def rhs(self, e: np.ndarray, z: np.ndarray, x: float) -> np.ndarray:
-        """``τż`` at state ``(e_Q, z, x)`` (SPEC 4 table)."""
+        """``τż`` at state ``(e_Q, z, x)`` (math.md §4 table)."""
         az, bz, e0 = self.alpha_z, self.beta_z, self.e0
         f = forcing_term(x, self.w, self.c, self.h)
         if self.formulation == "original":  # eq. 4
@@ -118,14 +118,15 @@ class _OrientationLaw:
         return -az * (bz * e + z) + self.s_g * (self.r_g @ f)
 
     def initial_z(self, mode: str) -> np.ndarray:
-        """SPEC 7 start state: ``z₀ = 0`` or ``M τ_d ė_d(t₀)``."""
+        """math.md §7 start state: ``z₀ = 0`` or ``M τ_d ė_d(t₀)``."""
         if mode == "zero":
             return np.zeros(3)
         return self.z0_map @ self.z0_demo
 
 
 class OrientationEngine(EngineBase):
-    """Reference unit-quaternion DMP (SPEC 1, 2, 4, 6, 7). Parameters as :class:`PositionEngine`.
+    """Reference unit-quaternion DMP (math.md §1, 2, 4, 6, 7). Parameters as
+    :class:`PositionEngine`.
 
     Quaternions are ``w, x, y, z`` (scalar first).
     """
@@ -133,7 +134,7 @@ class OrientationEngine(EngineBase):
     _fit_call = "fit(t, q)"
 
     def fit(self, t, q, tau_demo=None) -> list[str]:
-        """Learn the weights from an orientation demonstration (SPEC 6).
+        """Learn the weights from an orientation demonstration (math.md §6).
 
         Parameters
         ----------
@@ -209,7 +210,7 @@ class OrientationEngine(EngineBase):
         initial_velocity="zero",
         branch="demo",
     ):
-        """Integrate from ``q_start`` to ``q_goal`` on ``t_k = k dt``, ``k = 0..K`` (SPEC 7).
+        """Integrate from ``q_start`` to ``q_goal`` on ``t_k = k dt``, ``k = 0..K`` (math.md §7).
 
         Returns
         -------
@@ -286,7 +287,7 @@ class OrientationEngine(EngineBase):
         initial_velocity="zero",
         branch="demo",
     ) -> OrientationRunner:
-        """An :class:`OrientationRunner` at the SPEC 7 start state."""
+        """An :class:`OrientationRunner` at the math.md §7 start state."""
         fit = self._fitted()
         return OrientationRunner(
             self,
@@ -322,7 +323,7 @@ def _run(runner, dt: float, k_steps: int):
 
 
 class OrientationRunner:
-    """Step-by-step execution of an :class:`OrientationEngine` (SPEC 7).
+    """Step-by-step execution of an :class:`OrientationEngine` (math.md §7).
 
     State ``(e_Q, z, x, t)`` and the signed goal ``Q_g'``.
     """
@@ -391,10 +392,10 @@ class OrientationRunner:
         self._law, self._qg_prime, self._e, self._z = prepared
 
     def set_goal(self, q_goal) -> None:
-        """Change the goal keeping ``Q`` and ``ω`` continuous (SPEC 7 "Goal change").
+        """Change the goal keeping ``Q`` and ``ω`` continuous (math.md §7 "Goal change").
 
         ``s_g``, ``R_g``, ``e_Q,0`` are recomputed as a fresh start from the original ``Q₀`` to
-        the new goal (SPEC 7 branch rule); the state is re-expressed: ``P = Q_g,new ⊗ Q̄(t)``,
+        the new goal (math.md §7 branch rule); the state is re-expressed: ``P = Q_g,new ⊗ Q̄(t)``,
         ``σ`` makes ``P``'s scalar part >= 0, ``Q_g' ← σ Q_g,new``, ``e_Q ← 2 log(σP)``,
         ``z ← −τ J_l⁻¹(−e_Q) ω``.
         """
@@ -412,7 +413,7 @@ class OrientationRunner:
 
     @property
     def omega_dot(self) -> np.ndarray:
-        """``ω̇`` of SPEC 1 with ``φ = −e_Q``, ``φ̇ = −z/τ``, ``φ̈ = −r/τ²``, shape (3,)."""
+        """``ω̇`` of math.md §1 with ``φ = −e_Q``, ``φ̇ = −z/τ``, ``φ̈ = −r/τ²``, shape (3,)."""
         r = self._law.rhs(self._e, self._z, self._x)
         return omega_dot_from(-self._e, -self._z / self._tau, -r / self._tau**2)
 

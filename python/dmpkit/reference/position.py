@@ -1,9 +1,10 @@
-"""Point DMP engines, written from SPEC.md sections 2, 3, 6, 7 and 10: a position
+"""Point DMP engines, written from math.md §2, 3, 6, 7 and 10: a position
 (:class:`PositionEngine`, 3-D) or a point of any dimension (:class:`DMPEngine`, e.g. joint
 angles).
 
-The three transformation systems of SPEC 3 are written out one by one; they hold verbatim in any
-dimension (SPEC 10). This is the readable statement of the SPEC and the oracle for the tests.
+The three transformation systems of math.md §3 are written out one by one; they hold verbatim in any
+dimension (math.md §3). This is the readable statement of docs/math.md and the oracle for
+the tests.
 """
 
 from __future__ import annotations
@@ -37,9 +38,9 @@ __all__ = ["DMPEngine", "DMPRunner", "PositionEngine", "PositionRunner"]
 
 
 class _PositionLaw:
-    """``τż`` of SPEC 3 for one start and goal, with what SPEC 7 fixes at the start.
+    """``τż`` of math.md §3 for one start and goal, with what math.md §7 fixes at the start.
 
-    ``s_g``, ``R_g`` and ``diag(g − y₀)`` are computed here once; the global refusal of SPEC 7
+    ``s_g``, ``R_g`` and ``diag(g − y₀)`` are computed here once; the global refusal of math.md §7
     (``||g − y₀|| <= GLOBAL_REFUSE_REL·||Δ||``) is raised here.
     """
 
@@ -75,13 +76,13 @@ class _PositionLaw:
                 self.r_g = scaling_rotation(
                     delta_d / norm_d, delta / norm, rotation, fit.plane_normal
                 )
-            else:  # SPEC 10
+            else:  # math.md §5, any dimension
                 self.r_g = scaling_rotation_nd(delta_d / norm_d, delta / norm, rotation)
             self.z0_map = self.s_g * self.r_g
         self.z0_demo = fit.tau_demo * fit.initial_velocity
 
     def rhs(self, y: np.ndarray, z: np.ndarray, x: float) -> np.ndarray:
-        """``τż`` at state ``(y, z, x)`` (SPEC 3 table)."""
+        """``τż`` at state ``(y, z, x)`` (math.md §3 table)."""
         az, bz, g, y0 = self.alpha_z, self.beta_z, self.g, self.y0
         f = forcing_term(x, self.w, self.c, self.h)
         if self.formulation == "original":  # eq. 1
@@ -92,14 +93,14 @@ class _PositionLaw:
         return az * (bz * (g - y) - z) + self.s_g * (self.r_g @ f)
 
     def initial_z(self, mode: str) -> np.ndarray:
-        """SPEC 7 start state: ``z₀ = 0`` or ``M τ_d ẏ_d(t₀)``."""
+        """math.md §7 start state: ``z₀ = 0`` or ``M τ_d ẏ_d(t₀)``."""
         if mode == "zero":
             return np.zeros(self.y0.shape[0])
         return self.z0_map @ self.z0_demo
 
 
 class PositionEngine(EngineBase):
-    """Reference position DMP (SPEC 2, 3, 6, 7): a point in 3-D space.
+    """Reference position DMP (math.md §2, 3, 6, 7): a point in 3-D space.
 
     Parameters
     ----------
@@ -133,7 +134,7 @@ class PositionEngine(EngineBase):
         return _checks.as_array(name, v, (rows, self._fitted().start.shape[0]))
 
     def fit(self, t, y, y_dot=None, y_ddot=None, tau_demo=None) -> list[str]:
-        """Learn the weights from a demonstration (SPEC 6).
+        """Learn the weights from a demonstration (math.md §6).
 
         Parameters
         ----------
@@ -208,7 +209,8 @@ class PositionEngine(EngineBase):
         integrator="rk4",
         initial_velocity="zero",
     ):
-        """Integrate from ``start`` to ``goal`` on the grid ``t_k = k dt``, ``k = 0..K`` (SPEC 7).
+        """Integrate from ``start`` to ``goal`` on the grid ``t_k = k dt``, ``k = 0..K`` (math.md
+        §7).
 
         Returns
         -------
@@ -264,7 +266,7 @@ class PositionEngine(EngineBase):
     def start(
         self, start, goal, tau=None, rotation=None, integrator="rk4", initial_velocity="zero"
     ) -> PositionRunner:
-        """A runner at the SPEC 7 start state."""
+        """A runner at the math.md §7 start state."""
         fit = self._fitted()
         return self._runner_class(
             self,
@@ -307,7 +309,7 @@ def _run(runner, dt: float, k_steps: int):
 
 
 class PositionRunner:
-    """Step-by-step execution of a :class:`PositionEngine` (SPEC 7).
+    """Step-by-step execution of a :class:`PositionEngine` (math.md §7).
 
     State ``(y, z, x, t)``; the properties report the current sample as :meth:`rollout` does.
     """
@@ -359,7 +361,7 @@ class PositionRunner:
         out[3 * d] = self.phase
 
     def set_goal(self, goal) -> None:
-        """Change the goal (SPEC 7 "Goal change").
+        """Change the goal (math.md §7 "Goal change").
 
         What is fixed at the start is recomputed as a fresh start from the original start to the
         new goal; the state ``(y, z, x)`` is kept (positions are absolute).
@@ -410,14 +412,16 @@ class PositionRunner:
 
 
 class DMPRunner(PositionRunner):
-    """Step-by-step execution of a :class:`DMPEngine` (SPEC 7, 10)."""
+    """Step-by-step execution of a :class:`DMPEngine` (math.md §7, 10)."""
 
 
 class DMPEngine(PositionEngine):
-    """Reference DMP of a point of any dimension D >= 1, fixed by the demonstration (SPEC 10).
+    """Reference DMP of a point of any dimension D >= 1, fixed by the demonstration
+    (math.md §3).
 
-    The laws of SPEC 3 hold verbatim with ``y, z, g, w_i`` in R^D; ``global``'s ``R_g`` is the
-    rotation in the plane of ``n_d`` and ``n`` (SPEC 10), and in 3-D every mode of SPEC 5.
+    The laws of math.md §3 hold verbatim with ``y, z, g, w_i`` in R^D; ``global``'s ``R_g`` is the
+    rotation in the plane of ``n_d`` and ``n`` (math.md §5), and in 3-D every
+    mode of the 3-D rotations.
     """
 
     _dims = None

@@ -1,6 +1,6 @@
-"""The scaling rotation ``R_g`` of the `global` formulation, written from SPEC.md section 5.
+"""The scaling rotation ``R_g`` of the `global` formulation, written from math.md §5.
 
-This is the readable statement of the SPEC and the oracle for the tests.
+This is the readable statement of docs/math.md and the oracle for the tests.
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ ROTATION_KINDS = ("free", "workbench", "planar", "custom")
 
 
 def _free(n_d: np.ndarray, n: np.ndarray) -> np.ndarray:
-    """SPEC 5 `free` (eq. 20) with its degenerate cases."""
+    """math.md §5 `free` (eq. 20) with its degenerate cases."""
     cr = np.cross(n_d, n)
     s = float(np.linalg.norm(cr))
     if s <= FREE_PARALLEL_TOL:
@@ -64,7 +64,7 @@ def _scaled(v: np.ndarray) -> np.ndarray:
 
 
 def _unit_plane_normal(p, axis: np.ndarray, name: str) -> np.ndarray:
-    """Project ``p`` onto the plane orthogonal to the unit ``axis`` and normalise (SPEC 5)."""
+    """Project ``p`` onto the plane orthogonal to the unit ``axis`` and normalise (math.md §5)."""
     p = _scaled(np.asarray(p, dtype=np.float64))
     proj = p - axis * float(axis @ p)
     pn = float(np.linalg.norm(proj))
@@ -78,7 +78,7 @@ def _unit_plane_normal(p, axis: np.ndarray, name: str) -> np.ndarray:
 
 
 def _planar(n_d, n, exec_normal, demo_normal) -> np.ndarray:
-    """SPEC 5 `planar` (eq. 21): ``R_g = [n, p̂_e, n × p̂_e][n_d, p̂_d, n_d × p̂_d]ᵀ``."""
+    """math.md §5 `planar` (eq. 21): ``R_g = [n, p̂_e, n × p̂_e][n_d, p̂_d, n_d × p̂_d]ᵀ``."""
     pe = _unit_plane_normal(exec_normal, n, "the execution plane normal")
     pd = _unit_plane_normal(demo_normal, n_d, "the demonstration plane normal")
     a = np.column_stack([n, pe, np.cross(n, pe)])
@@ -87,7 +87,7 @@ def _planar(n_d, n, exec_normal, demo_normal) -> np.ndarray:
 
 
 def _workbench(n_d, n, p_w) -> np.ndarray:
-    """SPEC 5 `workbench` (eqs. 22–23)."""
+    """math.md §5 `workbench` (eqs. 22–23)."""
     p_w = _scaled(np.asarray(p_w, dtype=np.float64))
     pw_norm = float(np.linalg.norm(p_w))
     if pw_norm == 0.0:
@@ -111,7 +111,7 @@ def _workbench(n_d, n, p_w) -> np.ndarray:
 
 
 def _custom(n_d, n, m) -> np.ndarray:
-    """SPEC 5 `custom`: validate a caller-given ``R_g``."""
+    """math.md §5 `custom`: validate a caller-given ``R_g``."""
     if m is None:
         raise DMPError("rotation='custom' needs the matrix R (3, 3)")
     r = as_array("the custom rotation matrix", m, (3, 3))
@@ -137,7 +137,7 @@ def _custom(n_d, n, m) -> np.ndarray:
 
 
 def scaling_rotation(n_d, n, rotation, demo_plane_normal=None) -> np.ndarray:
-    """The rotation ``R_g`` with ``R_g n_d = n`` (SPEC 5).
+    """The rotation ``R_g`` with ``R_g n_d = n`` (math.md §5).
 
     Parameters
     ----------
@@ -194,7 +194,7 @@ def scaling_rotation(n_d, n, rotation, demo_plane_normal=None) -> np.ndarray:
 def demo_plane_normal(y) -> np.ndarray | None:
     """Oriented plane normal of a demo curve, or ``None`` when its turning sense is undefined.
 
-    SPEC 5 / ARCHITECTURE.md: ``p`` = last right singular vector of the mean-centred curve,
+    math.md §5 / ARCHITECTURE.md: ``p`` = last right singular vector of the mean-centred curve,
     ``A = Σ_k (y_k − y_0) × (y_{k+1} − y_k)``, ``scale = Σ_k ||y_k − y_0|| ||y_{k+1} − y_k||``;
     ``None`` when ``scale == 0`` or ``|pᵀA| <= PLANAR_TURN_TOL·scale``, else ``sign(pᵀA) p``
     (the curve turns counter-clockwise seen from the returned normal).
@@ -221,7 +221,7 @@ def demo_plane_normal(y) -> np.ndarray | None:
 
 
 def free_rotation_nd(n_d, n) -> np.ndarray:
-    """The minimal rotation taking unit ``n_d`` to unit ``n`` in R^D (SPEC 10).
+    """The minimal rotation taking unit ``n_d`` to unit ``n`` in R^D (math.md §5).
 
     With ``c = n_dᵀn`` and ``v = n − c n_d``: if ``||v|| > FREE_PARALLEL_TOL``, ``v̂ = v/||v||``,
     ``θ = atan2(||v||, c)`` and ``R = I + sin θ (v̂ n_dᵀ − n_d v̂ᵀ) + (cos θ − 1)(n_d n_dᵀ + v̂ v̂ᵀ)``;
@@ -248,6 +248,10 @@ def free_rotation_nd(n_d, n) -> np.ndarray:
     vn = float(np.linalg.norm(v))
     if vn > FREE_PARALLEL_TOL:
         v = v / vn
+        # v̂ ⊥ n_d in exact arithmetic; re-impose it: near n = −n_d the cancellation in n − c n_d
+        # leaves v̂·n_d ~ eps/||v||, which would spoil R's orthogonality and R n_d = n
+        v = v - n_d * float(n_d @ v)
+        v = v / np.linalg.norm(v)
         theta = math.atan2(vn, c)
         return (
             np.eye(d)
@@ -264,7 +268,7 @@ def free_rotation_nd(n_d, n) -> np.ndarray:
 
 
 def scaling_rotation_nd(n_d, n, rotation) -> np.ndarray:
-    """``R_g`` in R^D, ``D != 3`` (SPEC 10): ``free`` is :func:`free_rotation_nd`, ``custom`` a
+    """``R_g`` in R^D, ``D != 3`` (math.md §5): ``free`` is :func:`free_rotation_nd`, ``custom`` a
     checked ``(D, D)`` rotation; ``planar`` and ``workbench`` are 3-D modes and refused.
 
     Parameters
@@ -306,7 +310,8 @@ def scaling_rotation_nd(n_d, n, rotation) -> np.ndarray:
         return r
     if kind in ("planar", "workbench"):
         raise DMPError(
-            f"rotation: Planar and Workbench are 3-D modes (a plane or a table in space); this "
-            f"model has {d} dimensions: use 'free' or a custom ({d}, {d}) rotation"
+            "rotation: Planar and Workbench are 3-D modes (a plane or a table in space); this "
+            f"model has {d} dimension{'' if d == 1 else 's'}: use 'free' or a custom ({d}, {d}) "
+            "rotation"
         )
     raise DMPError(f"rotation kind must be one of {ROTATION_KINDS}, got {show(kind)}")

@@ -1,11 +1,11 @@
-"""Unit quaternions and rotation vectors, written from SPEC.md section 1.
+"""Unit quaternions and rotation vectors, written from math.md §1.
 
 Quaternions are scalar first, ``Q = [eta, eps] = [w, x, y, z]``; the product is Hamilton's.
 ``2 log(Q)`` is the rotation vector of ``Q`` and ``exp(r/2)`` the quaternion of rotation vector
 ``r``. ``J_l`` is the left Jacobian of the rotation-vector exponential, so that the world-frame
 angular velocity of ``Exp(phi)`` is ``J_l(phi) phi_dot``.
 
-This is the readable statement of the SPEC and the oracle for the tests; it is not fast.
+This is the readable statement of docs/math.md and the oracle for the tests; it is not fast.
 """
 
 from __future__ import annotations
@@ -35,7 +35,7 @@ __all__ = [
 
 
 def quat_mul(p, q) -> np.ndarray:
-    """Hamilton product ``p ⊗ q`` (SPEC 1).
+    """Hamilton product ``p ⊗ q`` (math.md §1).
 
     Parameters
     ----------
@@ -75,7 +75,7 @@ def quat_normalize(q) -> np.ndarray:
 
 
 def quat_log(q) -> np.ndarray:
-    """``log(Q) = atan2(||eps||, eta) eps/||eps||``, ``0`` when ``eps = 0`` (SPEC 1).
+    """``log(Q) = atan2(||eps||, eta) eps/||eps||``, ``0`` when ``eps = 0`` (math.md §1).
 
     Parameters
     ----------
@@ -97,7 +97,7 @@ def quat_log(q) -> np.ndarray:
 
 
 def quat_exp(r) -> np.ndarray:
-    """``exp(r) = [cos||r||, sin||r|| r/||r||]``, ``[1, 0, 0, 0]`` at ``r = 0`` (SPEC 1).
+    """``exp(r) = [cos||r||, sin||r|| r/||r||]``, ``[1, 0, 0, 0]`` at ``r = 0`` (math.md §1).
 
     Parameters
     ----------
@@ -131,7 +131,8 @@ def skew(v) -> np.ndarray:
 
 
 def rodrigues(k, theta: float) -> np.ndarray:
-    """Rodrigues' formula ``R = I + S(k) sin(theta) + S(k)^2 (1 - cos(theta))`` (SPEC 5, eq. 20).
+    """Rodrigues' formula ``R = I + S(k) sin(theta) + S(k)^2 (1 - cos(theta))`` (math.md §5, eq.
+    20).
 
     Parameters
     ----------
@@ -145,10 +146,10 @@ def rodrigues(k, theta: float) -> np.ndarray:
 
 
 def coefficients(theta: float) -> tuple[float, float, float, float, float]:
-    """The scalar coefficients ``(a, b, gamma, c1, c2)`` of SPEC 1 at angle ``theta = ||phi||``.
+    """The scalar coefficients ``(a, b, gamma, c1, c2)`` of math.md §1 at angle ``theta = ||phi||``.
 
     ``a = ½ (sin(θ/2)/(θ/2))²`` needs no series (its value at ``θ = 0`` is the limit ½);
-    ``b``, ``gamma``, ``c1``, ``c2`` use the SPEC 1 series through ``θ⁴`` for
+    ``b``, ``gamma``, ``c1``, ``c2`` use the math.md §1 series through ``θ⁴`` for
     ``θ < SERIES_ANGLE`` and the closed forms otherwise. ``gamma`` is singular at ``θ = 2π``.
     """
     t = float(theta)
@@ -175,7 +176,7 @@ def coefficients(theta: float) -> tuple[float, float, float, float, float]:
 
 
 def jl(phi) -> np.ndarray:
-    """Left Jacobian ``J_l(phi) = I + a S + b S²``, ``S = [phi]x`` (SPEC 1). Shape (3, 3)."""
+    """Left Jacobian ``J_l(phi) = I + a S + b S²``, ``S = [phi]x`` (math.md §1). Shape (3, 3)."""
     phi = np.asarray(phi, dtype=np.float64)
     a, b, _, _, _ = coefficients(float(np.linalg.norm(phi)))
     s = skew(phi)
@@ -183,7 +184,7 @@ def jl(phi) -> np.ndarray:
 
 
 def jl_inv(phi) -> np.ndarray:
-    """Inverse left Jacobian ``J_l⁻¹(phi) = I − ½ S + gamma S²`` (SPEC 1; singular at 2π)."""
+    """Inverse left Jacobian ``J_l⁻¹(phi) = I − ½ S + gamma S²`` (math.md §1; singular at 2π)."""
     phi = np.asarray(phi, dtype=np.float64)
     _, _, gamma, _, _ = coefficients(float(np.linalg.norm(phi)))
     s = skew(phi)
@@ -191,12 +192,12 @@ def jl_inv(phi) -> np.ndarray:
 
 
 def omega_from(phi, phi_dot) -> np.ndarray:
-    """World-frame angular velocity ``omega = J_l(phi) phi_dot`` of ``Exp(phi)`` (SPEC 1)."""
+    """World-frame angular velocity ``omega = J_l(phi) phi_dot`` of ``Exp(phi)`` (math.md §1)."""
     return jl(phi) @ np.asarray(phi_dot, dtype=np.float64)
 
 
 def omega_dot_from(phi, phi_dot, phi_ddot) -> np.ndarray:
-    """World-frame angular acceleration (SPEC 1).
+    """World-frame angular acceleration (math.md §1).
 
     ``omega_dot = J_l(phi) phi_ddot + c1 c (phi × phi_dot) + c2 c phi × (phi × phi_dot)
     + b phi_dot × (phi × phi_dot)`` with ``c = phiᵀ phi_dot``.
@@ -218,7 +219,7 @@ def omega_dot_from(phi, phi_dot, phi_ddot) -> np.ndarray:
 
 
 def make_sign_continuous(q) -> np.ndarray:
-    """Flip ``Q_k ← −Q_k`` when ``Q_kᵀ Q_{k−1} < 0`` (SPEC 6), against the corrected previous.
+    """Flip ``Q_k ← −Q_k`` when ``Q_kᵀ Q_{k−1} < 0`` (math.md §6), against the corrected previous.
 
     Parameters
     ----------
@@ -239,7 +240,7 @@ def make_sign_continuous(q) -> np.ndarray:
 def demo_error_branch(q_cont) -> np.ndarray:
     """Demo errors ``e_k = 2 log(Q_g,d ⊗ Q̄_k)`` on the branch that is continuous and 0 at the end.
 
-    SPEC 6 with the ARCHITECTURE.md choice: built backwards from ``e_last = 0``; with the
+    math.md §6 with the ARCHITECTURE.md choice: built backwards from ``e_last = 0``; with the
     principal ``r = 2 log(Q_g,d ⊗ Q̄_k) = θ u``, ``e_k = (θ + 2πm) u``,
     ``m = floor((u·e_{k+1} − θ)/(2π) + 0.5)`` (the lift nearest the later sample).
 

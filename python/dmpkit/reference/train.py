@@ -1,7 +1,7 @@
-"""Training: derivatives, forcing targets and weights, written from SPEC.md section 6.
+"""Training: derivatives, forcing targets and weights, written from math.md §6.
 
-Targets are written formulation by formulation exactly as SPEC 6 prints them, separately for
-position and orientation. This is the readable statement of the SPEC and the oracle for tests.
+Targets are written formulation by formulation exactly as math.md §6 prints them, separately for
+position and orientation. This is the readable statement of docs/math.md and the oracle for tests.
 """
 
 from __future__ import annotations
@@ -28,7 +28,8 @@ _AXES = ("x", "y", "z")
 
 
 def gradient(v, t) -> np.ndarray:
-    """The derivative operator ``D(v)`` of SPEC 6: ``numpy.gradient(v, t, axis=0, edge_order=2)``.
+    """The derivative operator ``D(v)`` of math.md §6: ``numpy.gradient(v, t, axis=0,
+    edge_order=2)``.
 
     Parameters
     ----------
@@ -39,7 +40,7 @@ def gradient(v, t) -> np.ndarray:
 
 
 def _check_original(delta: np.ndarray, what: str, delta_name: str) -> list[str]:
-    """SPEC 6 `original` refusal and warning on the coordinates of ``delta``."""
+    """math.md §6 `original` refusal and warning on the coordinates of ``delta``."""
     norm = float(np.linalg.norm(delta))
     warnings: list[str] = []
     axes = _AXES if delta.shape[0] == 3 else tuple(str(j) for j in range(delta.shape[0]))
@@ -75,7 +76,7 @@ def position_targets(
     alpha_z: float,
     beta_z: float,
 ) -> tuple[np.ndarray, list[str]]:
-    """Position forcing targets ``F_d`` (SPEC 6).
+    """Position forcing targets ``F_d`` (math.md §6).
 
     ``f_k = τ_d² ÿ_k + α_z τ_d ẏ_k + α_zβ_z (y_k − g_d)``, ``Δ = g_d − y₀,d``.
 
@@ -130,7 +131,7 @@ def orientation_targets(
     alpha_z: float,
     beta_z: float,
 ) -> tuple[np.ndarray, list[str]]:
-    """Orientation forcing targets ``F_d`` (SPEC 6).
+    """Orientation forcing targets ``F_d`` (math.md §6).
 
     ``f_k = τ_d² ë_k + α_z τ_d ė_k + α_zβ_z e_k``, ``e_Q,0,d = e_0``.
 
@@ -175,7 +176,8 @@ def orientation_targets(
 
 
 def lwr_weights(x: np.ndarray, fd: np.ndarray, c: np.ndarray, h: np.ndarray) -> np.ndarray:
-    """Locally weighted regression ``w_i = Σ_k Ψ_i(x_k) x_k F_d,k / Σ_k Ψ_i(x_k) x_k²`` (SPEC 6).
+    """Locally weighted regression ``w_i = Σ_k Ψ_i(x_k) x_k F_d,k / Σ_k Ψ_i(x_k) x_k²`` (math.md
+    §6).
 
     Unshifted kernels; ``w_i = 0`` when the denominator is exactly 0. Returns shape (N, 3).
     """
@@ -191,7 +193,7 @@ def lwr_weights(x: np.ndarray, fd: np.ndarray, c: np.ndarray, h: np.ndarray) -> 
 def ls_weights(
     x: np.ndarray, fd: np.ndarray, c: np.ndarray, h: np.ndarray, ridge: float
 ) -> np.ndarray:
-    """Least squares over ``Φ_ki = x_k Ψ̃_i(x_k)/Σ_j Ψ̃_j(x_k)`` with ridge ``λ`` (SPEC 6).
+    """Least squares over ``Φ_ki = x_k Ψ̃_i(x_k)/Σ_j Ψ̃_j(x_k)`` with ridge ``λ`` (math.md §6).
 
     ``lstsq([Φ; √λ I] w = [F_d; 0])`` with the default ``rcond`` (ARCHITECTURE.md); plain
     ``lstsq(Φ, F_d)`` when ``λ = 0``. Returns shape (N, 3).
@@ -213,7 +215,7 @@ def ls_weights(
 def weights(
     method: str, x: np.ndarray, fd: np.ndarray, c: np.ndarray, h: np.ndarray, ridge: float
 ) -> np.ndarray:
-    """Weights by ``method`` (``"lwr"`` or ``"ls"``, SPEC 6). Shape (N, 3)."""
+    """Weights by ``method`` (``"lwr"`` or ``"ls"``, math.md §6). Shape (N, 3)."""
     if method == "lwr":
         w = lwr_weights(x, fd, c, h)
     elif method == "ls":

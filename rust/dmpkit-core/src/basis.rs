@@ -1,4 +1,4 @@
-//! Canonical phase, Gaussian kernels and the forcing term (SPEC 2).
+//! Canonical phase, Gaussian kernels and the forcing term (math.md §2).
 
 use nalgebra::Dim;
 
@@ -64,7 +64,7 @@ where
 }
 
 /// `−ln(KERNEL_NEGLIGIBLE)`: a kernel whose exponent exceeds the smallest one by more than this
-/// has `Ψ̃_i < 1e-16` and may be skipped (SPEC 2).
+/// has `Ψ̃_i < 1e-16` and may be skipped (math.md §2).
 fn negligible_exponent() -> f64 {
     -KERNEL_NEGLIGIBLE.ln()
 }
@@ -81,7 +81,7 @@ pub struct Basis {
 
 impl Basis {
     /// `c_i = exp(−α_x (T_d/τ_d)(i−1)/(N−1))`, `h_i = 1/(κ(c_{i+1} − c_i))²`, `h_N = h_{N−1}`
-    /// (SPEC 2). `n ≥ 2`, `alpha_x`, `kernel_width`, `duration_ratio = T_d/τ_d` positive:
+    /// (math.md §2). `n ≥ 2`, `alpha_x`, `kernel_width`, `duration_ratio = T_d/τ_d` positive:
     /// the callers check.
     pub fn new(n: usize, alpha_x: f64, duration_ratio: f64, kernel_width: f64) -> Basis {
         let centers: Vec<f64> = (0..n)
@@ -108,7 +108,7 @@ impl Basis {
         self.centers.is_empty()
     }
 
-    /// The shift `m = min_i h_i (x − c_i)²` of SPEC 2.
+    /// The shift `m = min_i h_i (x − c_i)²` of math.md §2.
     #[inline]
     fn shift(&self, x: f64) -> f64 {
         self.centers
@@ -118,7 +118,7 @@ impl Basis {
             .fold(f64::INFINITY, f64::min)
     }
 
-    /// Normalised basis `x Ψ̃_i(x)/Σ_j Ψ̃_j(x)` (the shift cancels; SPEC 6 least squares).
+    /// Normalised basis `x Ψ̃_i(x)/Σ_j Ψ̃_j(x)` (the shift cancels; math.md §6 least squares).
     pub fn normalized_row(&self, x: f64, out: &mut [f64]) {
         let m = self.shift(x);
         let mut sum = 0.0;
@@ -131,7 +131,7 @@ impl Basis {
         }
     }
 
-    /// Forcing term `F(x) = x Σ_i w_i Ψ̃_i / Σ_i Ψ̃_i` (eq. 2, SPEC 2) into `out`, every kernel
+    /// Forcing term `F(x) = x Σ_i w_i Ψ̃_i / Σ_i Ψ̃_i` (eq. 2, math.md §2) into `out`, every kernel
     /// evaluated: the plain statement, kept as the reference for [`Basis::forcing_into`].
     pub fn forcing_full<D: Dim>(&self, weights: &Columns<D>, x: f64, out: &mut Vector<D>)
     where
@@ -196,7 +196,7 @@ impl Basis {
         0
     }
 
-    /// Walks the kernels that are not negligible at `x` (`Ψ̃_i ≥ 1e-16`; SPEC 2 allows dropping
+    /// Walks the kernels that are not negligible at `x` (`Ψ̃_i ≥ 1e-16`; math.md §2 allows dropping
     /// the rest): out from the nearest kernel while the exponent stays within `−ln 1e-16` of
     /// the smallest, calling `acc.add(i, Ψ̃_i)`. Returns `Σ Ψ̃_i`. `hint` is the nearest kernel
     /// of the previous call and is updated.
@@ -264,7 +264,7 @@ impl Basis {
             .fold((0, f64::INFINITY), |a, b| if b.1 < a.1 { b } else { a })
     }
 
-    /// Forcing term `F(x)` (eq. 2, SPEC 2) into `out`, over the non-negligible kernels (see
+    /// Forcing term `F(x)` (eq. 2, math.md §2) into `out`, over the non-negligible kernels (see
     /// `walk`). Allocation-free; agrees with [`Basis::forcing_full`] to ~1e-16 relative (tested).
     #[inline]
     pub fn forcing_into<D: Dim>(
@@ -316,7 +316,7 @@ impl Basis {
 
     /// For each kernel, the range of samples `k` (phases `x_k`, strictly decreasing) where
     /// `Ψ_i(x_k)` is within a factor 1e-16 of the kernel's largest value over the samples: the
-    /// others cannot change that kernel's LWR weight beyond round-off (SPEC 6).
+    /// others cannot change that kernel's LWR weight beyond round-off (math.md §6).
     pub fn sample_windows(&self, x: &[f64]) -> Vec<(usize, usize)> {
         let t = x.len();
         (0..self.len())
@@ -340,7 +340,8 @@ impl Basis {
     }
 }
 
-/// The phase after one decay step, `x·exp(−α_x dt/τ)` (SPEC 2), flushed to 0 once it drops below
+/// The phase after one decay step, `x·exp(−α_x dt/τ)` (math.md §2), flushed to 0 once it drops
+/// below
 /// the smallest normal float: subnormal arithmetic is ~100x slower, and at `x < 2.2e-308` the
 /// forcing term `x·(...)` is zero to every printed digit, so very long runs keep their speed.
 #[inline]
@@ -353,7 +354,7 @@ pub fn decay_phase(x: f64, factor: f64) -> f64 {
     }
 }
 
-/// Phase decay factor over one step: `exp(−α_x dt/τ)` (SPEC 2, exact integration).
+/// Phase decay factor over one step: `exp(−α_x dt/τ)` (math.md §2, exact integration).
 #[inline]
 pub fn phase_decay(alpha_x: f64, dt: f64, tau: f64) -> f64 {
     (-alpha_x * dt / tau).exp()
@@ -373,7 +374,7 @@ mod tests {
         assert_eq!(b.widths[4], b.widths[3]);
     }
 
-    /// SPEC 2 allows dropping kernels below 1e-16; the issue on speed bounds the effect by
+    /// math.md §2 allows dropping kernels below 1e-16; the issue on speed bounds the effect by
     /// 1e-12 relative to the full sum (scaled by x·max‖w‖, the size F can reach).
     const TRUNCATION_RTOL: f64 = 1e-12;
 

@@ -37,7 +37,7 @@ impl CartesianDmp {
         }
     }
 
-    /// Fits both parts to `t_k, y_k, Q_k` (SPEC 6): `y` is `(T, 3)` row-major. Both fits
+    /// Fits both parts to `t_k, y_k, Q_k` (math.md §6): `y` is `(T, 3)` row-major. Both fits
     /// succeed or nothing changes.
     ///
     /// # Errors
@@ -81,7 +81,7 @@ impl CartesianDmp {
     }
 
     /// Both trajectories on one time grid. `opts.rotation` is the position's R_g mode,
-    /// `ori_rotation` the orientation's (SPEC 5). The two parts share the phase and the kernel
+    /// `ori_rotation` the orientation's (math.md §5). The two parts share the phase and the kernel
     /// activations, computed once per step.
     ///
     /// # Errors

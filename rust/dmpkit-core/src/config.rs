@@ -1,4 +1,4 @@
-//! The parameters of a DMP (SPEC 2, 3, 6), built and checked once, and the checks of the
+//! The parameters of a DMP (math.md §2, 3, 6), built and checked once, and the checks of the
 //! arguments every model shares (time stamps, curves, points).
 
 use crate::constants::{MAX_KERNELS, MIN_STEP_REL};
@@ -15,7 +15,7 @@ pub struct Gains {
     pub beta_z: f64,
 }
 
-/// Parameters of a DMP, checked when built (SPEC 2, 3, 6). Build one with
+/// Parameters of a DMP, checked when built (math.md §2, 3, 6). Build one with
 /// [`DmpConfig::builder`]; [`DmpConfig::default`] holds the defaults of the Python API.
 ///
 /// ```
@@ -147,12 +147,12 @@ impl DmpConfigBuilder {
         self.0.alpha_x = alpha_x;
         self
     }
-    /// Which transformation system (SPEC 3).
+    /// Which transformation system (math.md §3).
     pub fn formulation(mut self, f: Formulation) -> Self {
         self.0.formulation = f;
         self
     }
-    /// How weights are fitted (SPEC 6).
+    /// How weights are fitted (math.md §6).
     pub fn train(mut self, t: TrainMethod) -> Self {
         self.0.train = t;
         self
@@ -162,7 +162,7 @@ impl DmpConfigBuilder {
         self.0.ridge = ridge;
         self
     }
-    /// κ > 0, scales every kernel's standard deviation (SPEC 2).
+    /// κ > 0, scales every kernel's standard deviation (math.md §2).
     pub fn kernel_width(mut self, kappa: f64) -> Self {
         self.0.kernel_width = kappa;
         self
@@ -189,7 +189,7 @@ pub fn check_positive(name: &'static str, v: f64) -> Result<()> {
     }
 }
 
-/// Checks a demonstration time vector: ≥ 3 finite, strictly increasing samples (SPEC 6), and
+/// Checks a demonstration time vector: ≥ 3 finite, strictly increasing samples (math.md §6), and
 /// no step below `MIN_STEP_REL` times the median step (a near-duplicate stamp: the numerical
 /// derivatives over it would amplify the position noise by the inverse ratio).
 pub fn check_times(t: &[f64]) -> Result<()> {

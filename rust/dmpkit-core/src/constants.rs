@@ -1,33 +1,33 @@
-//! Thresholds fixed by SPEC.md, one name each. Mirrored by `python/dmpkit/_constants.py`; a
+//! Thresholds fixed by docs/math.md, one name each. Mirrored by `python/dmpkit/_constants.py`; a
 //! pytest compares the two through the bindings.
 
-/// Smallest admissible quaternion norm before normalisation (SPEC 1).
+/// Smallest admissible quaternion norm before normalisation (math.md §1).
 pub const QUAT_MIN_NORM: f64 = 1e-6;
-/// Below this angle the J_l / J_l⁻¹ / ω̇ coefficients use their series (SPEC 1).
+/// Below this angle the J_l / J_l⁻¹ / ω̇ coefficients use their series (math.md §1).
 pub const SERIES_ANGLE: f64 = 0.1;
-/// `original`: a demo coordinate with `|Δ_j| ≤ this·‖Δ‖` cannot be encoded (SPEC 6).
+/// `original`: a demo coordinate with `|Δ_j| ≤ this·‖Δ‖` cannot be encoded (math.md §6).
 pub const ORIGINAL_REFUSE_REL: f64 = 1e-6;
-/// `original`: warn when `|Δ_j| < this·‖Δ‖` (amplified more than 100×) (SPEC 6).
+/// `original`: warn when `|Δ_j| < this·‖Δ‖` (amplified more than 100×) (math.md §6).
 pub const ORIGINAL_WARN_REL: f64 = 1e-2;
-/// `global`: refuse a demo with `‖Δ‖ ≤ this·max_k‖y_k − y₀‖` (SPEC 6) and an execution with
-/// `‖g − y₀‖ ≤ this·‖Δ‖` (SPEC 7).
+/// `global`: refuse a demo with `‖Δ‖ ≤ this·max_k‖y_k − y₀‖` (math.md §6) and an execution with
+/// `‖g − y₀‖ ≤ this·‖Δ‖` (math.md §7).
 pub const GLOBAL_REFUSE_REL: f64 = 1e-6;
-/// `free` R_g: directions count as parallel when `‖n_d × n‖ ≤ this` (SPEC 5).
+/// `free` R_g: directions count as parallel when `‖n_d × n‖ ≤ this` (math.md §5).
 pub const FREE_PARALLEL_TOL: f64 = 1e-12;
-/// `workbench` R_g: identity when `‖n − n_d‖ ≤ this` (SPEC 5).
+/// `workbench` R_g: identity when `‖n − n_d‖ ≤ this` (math.md §5).
 pub const WORKBENCH_IDENTITY_TOL: f64 = 1e-12;
-/// `workbench` R_g: fall back to `free` when `‖(I − p̂p̂ᵀ)p̂_W‖ ≤ this` (SPEC 5).
+/// `workbench` R_g: fall back to `free` when `‖(I − p̂p̂ᵀ)p̂_W‖ ≤ this` (math.md §5).
 pub const WORKBENCH_FALLBACK_TOL: f64 = 1e-9;
-/// `planar` R_g: a normal whose projection is `≤ this·‖p̂‖` is an error (SPEC 5).
+/// `planar` R_g: a normal whose projection is `≤ this·‖p̂‖` is an error (math.md §5).
 pub const PLANAR_PROJECTION_TOL: f64 = 1e-6;
 /// `planar` R_g: `|p̂_dᵀA| ≤ this·Σ_k‖y_k − y₀‖‖y_{k+1} − y_k‖` is round-off: the demo has no
-/// turning sense (SPEC 5 leaves "round-off level" open; ARCHITECTURE.md fixes this choice).
+/// turning sense (math.md §5 leaves "round-off level" open; ARCHITECTURE.md fixes this choice).
 pub const PLANAR_TURN_TOL: f64 = 1e-12;
-/// `custom` R_g: `max|RᵀR − I|` and `|det R − 1|` must be `≤ this` (SPEC 5).
+/// `custom` R_g: `max|RᵀR − I|` and `|det R − 1|` must be `≤ this` (math.md §5).
 pub const CUSTOM_ORTHONORMAL_TOL: f64 = 1e-9;
-/// `custom` R_g: `‖R n_d − n‖` must be `≤ this` (SPEC 5).
+/// `custom` R_g: `‖R n_d − n‖` must be `≤ this` (math.md §5).
 pub const CUSTOM_DIRECTION_TOL: f64 = 1e-6;
-/// Kernels whose shifted activation is below this may be skipped in the forcing sum (SPEC 2).
+/// Kernels whose shifted activation is below this may be skipped in the forcing sum (math.md §2).
 pub const KERNEL_NEGLIGIBLE: f64 = 1e-16;
 /// Largest number of samples a whole-trajectory call returns; longer runs step a runner.
 pub const MAX_ROLLOUT_SAMPLES: usize = 50_000_000;

@@ -40,13 +40,13 @@ pub enum DmpError {
         /// The kind of model.
         what: &'static str,
     },
-    /// A demonstration the chosen formulation cannot encode (SPEC 6).
+    /// A demonstration the chosen formulation cannot encode (math.md §6).
     #[error("{0}")]
     NotEncodable(String),
-    /// An execution the chosen formulation cannot perform (SPEC 7).
+    /// An execution the chosen formulation cannot perform (math.md §7).
     #[error("{0}")]
     DegenerateExecution(String),
-    /// A rotation specification that cannot give R_g (SPEC 5).
+    /// A rotation specification that cannot give R_g (math.md §5).
     #[error("rotation: {0}")]
     InvalidRotation(String),
     /// A call that would need more memory than the limit allows (see `memory`).

@@ -1,4 +1,4 @@
-//! One execution of a fitted system (SPEC 7): the state a runner steps and a rollout samples,
+//! One execution of a fitted system (math.md §7): the state a runner steps and a rollout samples,
 //! shared by every kind of DMP, with its time grid, phase grid and the checks of its results.
 
 use std::sync::Arc;
@@ -15,7 +15,7 @@ use crate::options::{ExecOptions, InitialVelocity, Integrator};
 use crate::stability::{check_stable, check_step};
 use crate::system::{overflow_at_goal, Scratch, State, Trained};
 
-/// A system being executed: its law (fixed at the start, SPEC 7), its state and the work space
+/// A system being executed: its law (fixed at the start, math.md §7), its state and the work space
 /// of a step. `step` does not allocate.
 #[derive(Clone, Debug)]
 pub struct Execution<D: Dim>
@@ -38,7 +38,7 @@ impl<D: Dim> Execution<D>
 where
     DefaultAllocator: Alloc<D>,
 {
-    /// The start state (SPEC 7) for law `law` from `y0`; refused when it is not finite.
+    /// The start state (math.md §7) for law `law` from `y0`; refused when it is not finite.
     pub(crate) fn start(
         sys: Arc<Trained<D>>,
         law: Law<D>,
@@ -187,7 +187,7 @@ pub(crate) fn write_point<D: Dim>(
     }
 }
 
-/// τ and the number of steps of an execution (SPEC 7 time grid), with its step checked stable.
+/// τ and the number of steps of an execution (math.md §7 time grid), with its step checked stable.
 pub(crate) fn grid<D: Dim>(
     sys: &Trained<D>,
     dt: f64,
@@ -204,7 +204,7 @@ where
     Ok((tau, steps))
 }
 
-/// `K = floor(duration/dt + 0.5)` (SPEC 7 "Time grid"; half rounds up), bounded.
+/// `K = floor(duration/dt + 0.5)` (math.md §7 "Time grid"; half rounds up), bounded.
 pub fn step_count(duration: f64, dt: f64) -> Result<usize> {
     check_positive("dt", dt)?;
     check_positive("duration", duration)?;

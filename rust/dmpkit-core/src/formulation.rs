@@ -1,5 +1,6 @@
 //! The three formulations: what each refuses to encode, its training targets, and its law in the
-//! one form the integrator needs (SPEC 3, 4, 6, 10). Every `match` on the formulation lives here.
+//! one form the integrator needs (math.md §3, 4, 6, 10). Every `match` on the formulation lives
+//! here.
 
 use nalgebra::Dim;
 
@@ -11,7 +12,7 @@ use crate::options::string_enum;
 use crate::rotation::RotationSpec;
 
 string_enum!(
-    /// Which transformation system (SPEC 3–4).
+    /// Which transformation system (math.md §3–4).
     Formulation, "formulation", {
         /// Ijspeert et al. 2013: forcing scaled per axis by `diag(g − y₀)` (eqs. 1, 4).
         Original => "original",
@@ -22,7 +23,7 @@ string_enum!(
     }
 );
 
-/// What a formulation needs to turn `f_k` into targets `F_d,k` (SPEC 6), in the shared
+/// What a formulation needs to turn `f_k` into targets `F_d,k` (math.md §6), in the shared
 /// goal-centred form: `original` divides by `scale` coordinate-wise, `bio` computes
 /// `f/(α_zβ_z) + offset·x`, `global` takes `f`.
 pub struct TargetMap<D: Dim>
@@ -48,7 +49,7 @@ fn coordinate(j: usize, dims: usize) -> String {
 }
 
 impl Formulation {
-    /// Checks that the formulation can encode the demonstration (SPEC 6) and returns warnings.
+    /// Checks that the formulation can encode the demonstration (math.md §6) and returns warnings.
     /// `extent` is `max_k ‖y_k − y₀,d‖`; `what` names the quantity in messages.
     pub fn check_encodable<D: Dim>(
         self,
@@ -107,7 +108,7 @@ impl Formulation {
         Ok(warnings)
     }
 
-    /// Turns `f` (one column per sample) into the forcing targets `F_d` in place (SPEC 6), with
+    /// Turns `f` (one column per sample) into the forcing targets `F_d` in place (math.md §6), with
     /// the phase `x_k` of each sample. Call after [`Formulation::check_encodable`].
     pub fn targets<D: Dim>(self, f: &mut Columns<D>, x: &[f64], map: &TargetMap<D>, ab: f64)
     where
@@ -130,8 +131,8 @@ impl Formulation {
         }
     }
 
-    /// The law of SPEC 3–4 (SPEC 10 in any dimension) for an execution, fixed at its start
-    /// (SPEC 7). `new` and `demo` are the start-to-goal vectors of the execution and of the
+    /// The law of math.md §3–4 (in any dimension) for an execution, fixed at its start
+    /// (math.md §7). `new` and `demo` are the start-to-goal vectors of the execution and of the
     /// demonstration (position `g − y₀`, `g_d − y₀,d`; orientation `e_Q,0`, `e_Q,0,d`):
     /// `original` scales by `diag(new)`, `global` by `s_g R_g` with `R_g` taking `demo/‖demo‖`
     /// to `new/‖new‖`. `bio_sign·new` is bio's start offset: `−(g − y₀)` for position and
@@ -190,7 +191,7 @@ impl Formulation {
     }
 }
 
-/// One of the laws of SPEC 3–4, fixed at the start of an execution, in the form
+/// One of the laws of math.md §3–4, fixed at the start of an execution, in the form
 /// `τż = α_z(β_z(goal − y) − z) + m F(x) + x b`.
 ///
 /// Orientation is written in error coordinates `y = e_Q` with `goal = 0`: then
@@ -206,7 +207,7 @@ where
     pub m: Matrix<D>,
     /// `bio`: `−α_zβ_z(g − y₀)` (orientation `α_zβ_z e_Q,0`); zero otherwise.
     pub b: Vector<D>,
-    /// The `z₀` map of SPEC 7 (`s_gR_g`, `S_g`, `I`).
+    /// The `z₀` map of math.md §7 (`s_gR_g`, `S_g`, `I`).
     pub z0_map: Matrix<D>,
 }
 
@@ -235,7 +236,7 @@ where
 }
 
 /// Per-axis ratio `diag(a) diag(d)⁻¹`; an axis with `d_j = 0` (never trained, so refused by
-/// SPEC 6) maps to 0.
+/// math.md §6) maps to 0.
 pub fn diag_ratio<D: Dim>(a: &Vector<D>, d: &Vector<D>) -> Matrix<D>
 where
     DefaultAllocator: Alloc<D>,
@@ -244,7 +245,7 @@ where
     Matrix::<D>::from_diagonal(&ratio)
 }
 
-/// Checks an execution's `‖new‖` against the demo's for `global` (SPEC 7).
+/// Checks an execution's `‖new‖` against the demo's for `global` (math.md §7).
 pub fn check_global_execution(new_norm: f64, demo_norm: f64, what: &str) -> Result<()> {
     if new_norm <= GLOBAL_REFUSE_REL * demo_norm {
         return Err(DmpError::DegenerateExecution(format!(

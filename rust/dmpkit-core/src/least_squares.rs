@@ -1,8 +1,8 @@
-//! Least-squares weights (SPEC 6, `train = "ls"`) that use the structure of the basis.
+//! Least-squares weights (math.md §6, `train = "ls"`) that use the structure of the basis.
 //!
 //! The normalised basis `Φ_ki = x_k Ψ̃_i(x_k)/Σ_j Ψ̃_j(x_k)` is banded: at a sample only the
 //! kernels near its phase are not negligible (`Ψ̃ ≥ 1e-16`, the truncation the forcing term
-//! uses, SPEC 2), a dozen for the default widths, and the window moves monotonically with the
+//! uses, math.md §2), a dozen for the default widths, and the window moves monotonically with the
 //! sample. The augmented system `[Φ; √λ I] w = [F_d; 0]` is therefore triangularised row by row
 //! with Givens rotations into a banded `R` (O(T·b²) for bandwidth b, instead of the SVD's
 //! O(T·N²)), then solved by back substitution. The rotations are orthogonal, so the result has

@@ -27,7 +27,8 @@
 //!     .build()?;
 //! let mut dmp = PositionDmp::new(cfg);
 //! dmp.fit(&t, &y, None, None, None)?;
-//! let traj = dmp.rollout(&[0.0, 0.0, 0.0], &[0.0, 2.0, 1.0], 0.002, None, &ExecOptions::default())?;
+//! let traj = dmp.rollout(&[0.0, 0.0, 0.0], &[0.0, 2.0, 1.0], 0.002, None,
+//! &ExecOptions::default())?;
 //! assert_eq!(traj.t.len(), 501);
 //! # Ok::<(), dmpkit_core::DmpError>(())
 //! ```

@@ -289,7 +289,7 @@ where
             "{what}: kernel widths must be > 0 and centres strictly decreasing"
         )));
     }
-    // The kernels are a function of the parameters and the demo's T_d/τ_d (SPEC 2): a file
+    // The kernels are a function of the parameters and the demo's T_d/τ_d (math.md §2): a file
     // whose kernels are not those is not a model this library wrote, and its values need not
     // stay finite in use (centres outside (0, 1], widths unrelated to the spacing).
     let expected = Basis::new(

@@ -41,7 +41,7 @@ macro_rules! string_enum {
 pub(crate) use string_enum;
 
 string_enum!(
-    /// How weights are computed (SPEC 6).
+    /// How weights are computed (math.md §6).
     TrainMethod, "train", {
         /// Locally weighted regression, per kernel (the paper's).
         Lwr => "lwr",
@@ -51,7 +51,7 @@ string_enum!(
 );
 
 string_enum!(
-    /// Time integration of `(y, z)` (SPEC 7).
+    /// Time integration of `(y, z)` (math.md §7).
     Integrator, "integrator", {
         /// Forward Euler.
         Euler => "euler",
@@ -61,7 +61,7 @@ string_enum!(
 );
 
 string_enum!(
-    /// Which way an orientation execution turns (SPEC 7).
+    /// Which way an orientation execution turns (math.md §7).
     Branch, "branch", {
         /// Short way when the demo turned at most half a turn, long way otherwise.
         Demo => "demo",
@@ -73,7 +73,7 @@ string_enum!(
 );
 
 string_enum!(
-    /// The initial scaled velocity `z₀` (SPEC 7).
+    /// The initial scaled velocity `z₀` (math.md §7).
     InitialVelocity, "initial_velocity", {
         /// `z₀ = 0`.
         Zero => "zero",
@@ -82,7 +82,7 @@ string_enum!(
     }
 );
 
-/// Options of one execution (SPEC 5, 7).
+/// Options of one execution (math.md §5, 7).
 #[derive(Clone, Debug, PartialEq)]
 pub struct ExecOptions {
     /// Temporal scaling τ; `None` is the demo's τ_d.

@@ -1,4 +1,4 @@
-//! Unit-quaternion orientation DMPs (SPEC 4, 6, 7), integrated in error coordinates
+//! Unit-quaternion orientation DMPs (math.md §4, 6, 7), integrated in error coordinates
 //! `e_Q = 2 log(Q_g' ⊗ Q̄)`: the 3-D system of `system.rs` with goal 0.
 
 use std::sync::Arc;
@@ -36,7 +36,7 @@ pub struct OrientationFit {
 }
 
 impl OrientationFit {
-    /// SPEC 7 "Orientation sign and branch": `Q_g' = σQ_g` and `e_Q,0 = 2 log(Q_g' ⊗ Q̄₀)`.
+    /// math.md §7 "Orientation sign and branch": `Q_g' = σQ_g` and `e_Q,0 = 2 log(Q_g' ⊗ Q̄₀)`.
     pub fn exec_frame(&self, q0: Quat, qg: Quat, branch: Branch) -> (Quat, Vector3<f64>) {
         let long = match branch {
             Branch::Short => false,
@@ -52,7 +52,7 @@ impl OrientationFit {
         (qg, quat_log(qg * q0.conj()) * 2.0)
     }
 
-    /// The law of SPEC 4 for an initial error `e_Q,0`, fixed at the start (SPEC 7).
+    /// The law of math.md §4 for an initial error `e_Q,0`, fixed at the start (math.md §7).
     pub fn law(&self, e0: &Vector3<f64>, rotation: &RotationSpec) -> Result<Law<U3>> {
         self.sys.law(
             Vector3::zeros(),
@@ -105,7 +105,7 @@ impl OrientationTrajectory {
     }
 }
 
-/// The outputs of SPEC 7 for one state: `Q = exp(−e/2) ⊗ Q_g'`, `ω`, `ω̇` with `φ = −e`.
+/// The outputs of math.md §7 for one state: `Q = exp(−e/2) ⊗ Q_g'`, `ω`, `ω̇` with `φ = −e`.
 #[inline]
 pub fn orientation_sample(
     s: &State<U3>,
@@ -135,7 +135,7 @@ pub(crate) fn write_sample(
     error[3 * k..3 * k + 3].copy_from_slice(s.y.as_slice());
 }
 
-/// An orientation DMP (SPEC 4).
+/// An orientation DMP (math.md §4).
 #[derive(Clone, Debug)]
 pub struct OrientationDmp {
     config: DmpConfig,
@@ -172,7 +172,8 @@ impl OrientationDmp {
         })
     }
 
-    /// Fits `t_k, Q_k` (SPEC 6): normalises, makes the demo sign-continuous, builds `e_k` on its
+    /// Fits `t_k, Q_k` (math.md §6): normalises, makes the demo sign-continuous, builds `e_k` on
+    /// its
     /// continuous branch and trains on it. Sign flips in the input are handled, not refused.
     /// On error the model is unchanged.
     ///
@@ -248,7 +249,7 @@ impl OrientationDmp {
         Ok((q0, goal, exec))
     }
 
-    /// The whole trajectory from `q0` to `qg` (SPEC 7).
+    /// The whole trajectory from `q0` to `qg` (math.md §7).
     ///
     /// # Errors
     /// As [`crate::Dmp::rollout`], and quaternions of too small a norm.
@@ -361,7 +362,7 @@ impl OrientationDmp {
         Ok(out)
     }
 
-    /// A runner at the start state (SPEC 7).
+    /// A runner at the start state (math.md §7).
     ///
     /// # Errors
     /// As [`OrientationDmp::rollout`] (no step size yet: it is checked by each step).
@@ -404,7 +405,7 @@ impl OrientationRunner {
         self.exec.step(dt)
     }
 
-    /// Changes the goal with `Q` and `ω` continuous (SPEC 7 "Goal change"); the law is
+    /// Changes the goal with `Q` and `ω` continuous (math.md §7 "Goal change"); the law is
     /// recomputed as a fresh start from the original `Q₀` to the new goal. On error nothing
     /// changes.
     pub fn set_goal(&mut self, qg: [f64; 4]) -> Result<()> {

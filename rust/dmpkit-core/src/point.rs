@@ -1,4 +1,4 @@
-//! DMPs of a point in `D` dimensions (SPEC 3, 6, 7, 10): a position (`D = 3`, [`PositionDmp`])
+//! DMPs of a point in `D` dimensions (math.md §3, 6, 7, 10): a position (`D = 3`, [`PositionDmp`])
 //! or any vector, e.g. joint angles (`Dmp<Dyn>`). Fitting, whole-trajectory rollouts, batches
 //! and a stepping runner for control loops.
 
@@ -21,12 +21,21 @@ use crate::parallel;
 use crate::rotation::RotationSpec;
 use crate::system::{check_fit_memory, curve, fit_system, DemoFrame, Trained};
 
-/// A position DMP: a point in 3-D space, with every rotation mode of SPEC 5.
+/// A position DMP: a point in 3-D space, with every rotation mode of math.md §5.
 pub type PositionDmp = Dmp<U3>;
 /// A runner of a [`PositionDmp`].
 pub type PositionRunner = Runner<U3>;
 /// A fitted [`PositionDmp`].
 pub type PositionFit = PointFit<U3>;
+
+/// What the points are, in messages: positions for a [`PositionDmp`], the DMP's values
+/// otherwise (joint angles, a stroke...).
+fn what<D: Dim>() -> &'static str {
+    match D::try_to_usize() {
+        Some(3) => "position",
+        _ => "demonstrated",
+    }
+}
 
 /// Values per sample and dimension of a rollout: `pos`, `vel`, `acc`; `t` and `phase` are
 /// shared by a batch.
@@ -50,8 +59,8 @@ impl<D: Dim> PointFit<D>
 where
     DefaultAllocator: Alloc<D>,
 {
-    /// The law of SPEC 3 (SPEC 10) for a new start and goal, fixed at the start of an
-    /// execution (SPEC 7).
+    /// The law of math.md §3 (any dimension) for a new start and goal, fixed at the start of an
+    /// execution (math.md §7).
     pub fn law(
         &self,
         start: &Vector<D>,
@@ -60,7 +69,7 @@ where
     ) -> Result<Law<D>> {
         let (new, demo) = (goal - start, &self.goal - &self.start);
         self.sys
-            .law(goal.clone(), &new, &demo, -1.0, rotation, "position")
+            .law(goal.clone(), &new, &demo, -1.0, rotation, what::<D>())
     }
 
     /// The dimension `D`.
@@ -157,7 +166,6 @@ where
         check_point(v, fit.dims(), name)?;
         Ok(vector_from(fit.sys.dim(), v))
     }
-
 }
 
 impl<D: Dim> Dmp<D>
@@ -167,7 +175,7 @@ where
     Matrix<D>: Send + Sync,
     Columns<D>: Send + Sync,
 {
-    /// Fits the demonstration `t_k, y_k` (SPEC 6): `y` holds `T` samples of `D` values,
+    /// Fits the demonstration `t_k, y_k` (math.md §6): `y` holds `T` samples of `D` values,
     /// row-major, so `D = y.len() / t.len()` (3 for a [`PositionDmp`]); optional `ẏ`, `ÿ` (same
     /// shape) replace the numerical derivatives. Returns warnings (e.g. `original` amplifying a
     /// small coordinate). On error the model is unchanged.
@@ -228,7 +236,7 @@ where
                 offset: delta.clone(),
                 delta,
             },
-            what: "position",
+            what: what::<D>(),
         };
         let (sys, warnings) = fit_system(
             &self.config,
@@ -247,7 +255,7 @@ where
         Ok(warnings)
     }
 
-    /// The whole trajectory from `start` to `goal` (SPEC 7), `K + 1` samples.
+    /// The whole trajectory from `start` to `goal` (math.md §7), `K + 1` samples.
     ///
     /// # Errors
     /// Not fitted, points of the wrong length or not finite, a step size that diverges, a
@@ -393,7 +401,7 @@ where
         Ok(out)
     }
 
-    /// A runner at the start state, for stepping inside a control loop (SPEC 7).
+    /// A runner at the start state, for stepping inside a control loop (math.md §7).
     ///
     /// # Errors
     /// As [`Dmp::rollout`] (no step size yet: it is checked by each step).
@@ -444,7 +452,7 @@ where
         self.exec.step(dt)
     }
 
-    /// Changes the goal (SPEC 7): the law is recomputed from the original start and the new
+    /// Changes the goal (math.md §7): the law is recomputed from the original start and the new
     /// goal; position and velocity stay continuous. On error nothing changes.
     pub fn set_goal(&mut self, goal: &[f64]) -> Result<()> {
         check_point(goal, self.fit.dims(), "goal")?;

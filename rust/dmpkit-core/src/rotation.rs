@@ -1,5 +1,5 @@
-//! The scaling rotation `R_g` of the `global` formulation (SPEC 5, paper section IV-A), and its
-//! generalisation to any dimension (SPEC 10): the rotation by the angle between `n_d` and `n` in
+//! The scaling rotation `R_g` of the `global` formulation (math.md §5, paper section IV-A), and its
+//! generalisation to any dimension (math.md §5): the rotation by the angle between `n_d` and `n` in
 //! the plane they span, identity on its complement.
 
 use nalgebra::{DMatrix, DVector, Dim, Matrix3, Vector3};
@@ -107,7 +107,7 @@ impl RotationSpec {
     }
 }
 
-/// `R_g` for unit directions `n_d` (demonstration) and `n` (execution) (SPEC 5).
+/// `R_g` for unit directions `n_d` (demonstration) and `n` (execution) (math.md §5).
 /// `demo_plane_normal` is the normal estimated from the demo, used by `Planar` without an
 /// explicit `demo_normal`.
 pub fn scaling_rotation(
@@ -162,7 +162,7 @@ pub fn scaling_rotation(
     }
 }
 
-/// The checks of a caller-given `R_g` (SPEC 5): square of the dimension, finite, orthogonal,
+/// The checks of a caller-given `R_g` (math.md §5): square of the dimension, finite, orthogonal,
 /// determinant +1, and `R n_d = n`.
 fn check_custom(r: &DMatrix<f64>, n_d: &[f64], n: &[f64]) -> Result<()> {
     let d = n_d.len();
@@ -196,7 +196,7 @@ fn check_custom(r: &DMatrix<f64>, n_d: &[f64], n: &[f64]) -> Result<()> {
     Ok(())
 }
 
-/// `R_g` in any dimension for unit directions `n_d → n` (SPEC 10), written into `out`
+/// `R_g` in any dimension for unit directions `n_d → n` (math.md §5), written into `out`
 /// (`D × D`, allocation-free for `free`). In 3-D every mode of [`scaling_rotation`] applies (and
 /// gives its exact numbers); elsewhere `Planar` and `Workbench` are refused as 3-D modes.
 pub fn scaling_rotation_into<D: Dim>(
@@ -241,13 +241,14 @@ where
         RotationSpec::Planar { .. } | RotationSpec::Workbench { .. } => {
             Err(DmpError::InvalidRotation(format!(
                 "Planar and Workbench are 3-D modes (a plane or a table in space); this model \
-                 has {d} dimensions: use 'free' or a custom ({d}, {d}) rotation"
+                 has {d} dimension{}: use 'free' or a custom ({d}, {d}) rotation",
+                if d == 1 { "" } else { "s" }
             )))
         }
     }
 }
 
-/// The minimal rotation taking unit `n_d` to unit `n` in any dimension (SPEC 10): with
+/// The minimal rotation taking unit `n_d` to unit `n` in any dimension (math.md §5): with
 /// `c = n_dᵀn`, `v = n − c n_d`, `v̂ = v/‖v‖`, `θ = atan2(‖v‖, c)`,
 /// `R = I + sin θ (v̂ n_dᵀ − n_d v̂ᵀ) + (cos θ − 1)(n_d n_dᵀ + v̂ v̂ᵀ)`. Degenerate cases: `R = I`
 /// when `n = n_d`; the half turn in the plane of `n_d` and the axis `e_j` least aligned with it
@@ -269,6 +270,12 @@ where
     let vn = v.norm();
     let (sin, cos_m1) = if vn > FREE_PARALLEL_TOL {
         v /= vn;
+        // v̂ ⊥ n_d in exact arithmetic; re-impose it, because near n = −n_d the cancellation in
+        // n − c n_d leaves v̂·n_d ~ ε/‖v‖, which would spoil R's orthogonality and R n_d = n
+        let drift = v.dot(n_d);
+        v.axpy(-drift, n_d, 1.0);
+        let norm = v.norm();
+        v /= norm;
         let theta = vn.atan2(c);
         (theta.sin(), theta.cos() - 1.0)
     } else if c > 0.0 {
@@ -291,7 +298,8 @@ where
     }
 }
 
-/// `p̂ ← (I − nnᵀ)p̂/‖·‖`; an error when the normal is (nearly) parallel to the motion (SPEC 5).
+/// `p̂ ← (I − nnᵀ)p̂/‖·‖`; an error when the normal is (nearly) parallel to the motion (math.md
+/// §5).
 fn project_normal(
     p: &Vector3<f64>,
     n: &Vector3<f64>,
@@ -314,7 +322,7 @@ fn project_normal(
     Ok(proj / proj.norm())
 }
 
-/// eq. 20 with SPEC 5's degenerate cases.
+/// eq. 20 with math.md §5's degenerate cases.
 fn free_rotation(n_d: &Vector3<f64>, n: &Vector3<f64>) -> Matrix3<f64> {
     let c = n_d.cross(n);
     let s = c.norm();
@@ -340,7 +348,7 @@ fn free_rotation(n_d: &Vector3<f64>, n: &Vector3<f64>) -> Matrix3<f64> {
     rodrigues(k / k.norm(), theta)
 }
 
-/// eqs. 22–23 with SPEC 5's identity case and fallback; `pw` is a unit workbench normal.
+/// eqs. 22–23 with math.md §5's identity case and fallback; `pw` is a unit workbench normal.
 fn workbench_rotation(n_d: &Vector3<f64>, n: &Vector3<f64>, pw: &Vector3<f64>) -> Matrix3<f64> {
     let diff = n - n_d;
     let dn = diff.norm();
@@ -360,7 +368,8 @@ fn workbench_rotation(n_d: &Vector3<f64>, n: &Vector3<f64>, pw: &Vector3<f64>) -
     rodrigues(k, theta)
 }
 
-/// The demonstration's plane normal (SPEC 5): the right singular vector of the smallest singular
+/// The demonstration's plane normal (math.md §5): the right singular vector of the smallest
+/// singular
 /// value of the centred curve, signed so the demo turns counter-clockwise seen from it. `None`
 /// when the turning sense is at round-off level (e.g. a straight line).
 pub fn demo_plane_normal(points: &[Vector3<f64>]) -> Option<Vector3<f64>> {

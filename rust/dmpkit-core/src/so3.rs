@@ -1,5 +1,5 @@
 //! Unit quaternions (scalar first, Hamilton product), their log/exp, the left Jacobian of SO(3)
-//! and Rodrigues' formula (SPEC 1).
+//! and Rodrigues' formula (math.md §1).
 
 use nalgebra::{Matrix3, Vector3};
 
@@ -67,7 +67,7 @@ impl Quat {
         }
     }
 
-    /// Checks a user quaternion (finite, norm ≥ [`QUAT_MIN_NORM`]) and normalises it (SPEC 1).
+    /// Checks a user quaternion (finite, norm ≥ [`QUAT_MIN_NORM`]) and normalises it (math.md §1).
     pub fn checked_unit(a: [f64; 4], name: &'static str) -> Result<Quat> {
         if a.iter().any(|c| !c.is_finite()) {
             return Err(DmpError::InvalidInput {
@@ -121,7 +121,7 @@ impl std::ops::Neg for Quat {
     }
 }
 
-/// `log(Q) = atan2(‖ε‖, η) ε/‖ε‖`, `0` at `ε = 0` (SPEC 1). Accurate for any non-zero `ε`.
+/// `log(Q) = atan2(‖ε‖, η) ε/‖ε‖`, `0` at `ε = 0` (math.md §1). Accurate for any non-zero `ε`.
 #[inline]
 pub fn quat_log(q: Quat) -> Vector3<f64> {
     let n = q.v.norm();
@@ -132,7 +132,7 @@ pub fn quat_log(q: Quat) -> Vector3<f64> {
     }
 }
 
-/// `exp(r) = [cos‖r‖, sin‖r‖ r/‖r‖]`, the identity at `r = 0` (SPEC 1).
+/// `exp(r) = [cos‖r‖, sin‖r‖ r/‖r‖]`, the identity at `r = 0` (math.md §1).
 #[inline]
 pub fn quat_exp(r: Vector3<f64>) -> Quat {
     let t = r.norm();
@@ -152,13 +152,13 @@ pub fn skew(v: Vector3<f64>) -> Matrix3<f64> {
     Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
 }
 
-/// Rodrigues' formula `R = I + S(k) sin θ + S(k)² (1 − cos θ)` for a unit axis `k` (SPEC 5).
+/// Rodrigues' formula `R = I + S(k) sin θ + S(k)² (1 − cos θ)` for a unit axis `k` (math.md §5).
 pub fn rodrigues(k: Vector3<f64>, theta: f64) -> Matrix3<f64> {
     let s = skew(k);
     Matrix3::identity() + s * theta.sin() + s * s * (1.0 - theta.cos())
 }
 
-/// The coefficients of SPEC 1 for one angle θ = ‖φ‖.
+/// The coefficients of math.md §1 for one angle θ = ‖φ‖.
 #[derive(Clone, Copy, Debug)]
 struct JlCoefficients {
     a: f64,
@@ -204,9 +204,9 @@ fn jl_coefficients_from(theta: f64, sh: f64, ch: f64) -> JlCoefficients {
     }
 }
 
-/// The orientation outputs of SPEC 7 for the error state `e`, `ė`, `ë`: the quaternion
+/// The orientation outputs of math.md §7 for the error state `e`, `ė`, `ë`: the quaternion
 /// `exp(−e/2)` (to be multiplied by the goal) and, with `φ = −e`, `ω = J_l(φ)φ̇` and `ω̇` of
-/// SPEC 1. One `sin_cos` serves all three.
+/// math.md §1. One `sin_cos` serves all three.
 #[inline]
 pub fn error_outputs(
     e: Vector3<f64>,
@@ -234,14 +234,14 @@ pub fn error_outputs(
     (q, omega, omega_dot)
 }
 
-/// Left Jacobian `J_l(φ) = I + a S + b S²` of SO(3) (SPEC 1).
+/// Left Jacobian `J_l(φ) = I + a S + b S²` of SO(3) (math.md §1).
 pub fn jl(phi: Vector3<f64>) -> Matrix3<f64> {
     let k = jl_coefficients(phi.norm());
     let s = skew(phi);
     Matrix3::identity() + s * k.a + s * s * k.b
 }
 
-/// Inverse left Jacobian `J_l⁻¹(φ) = I − ½ S + γ S²` (SPEC 1); singular at θ = 2π, where the
+/// Inverse left Jacobian `J_l⁻¹(φ) = I − ½ S + γ S²` (math.md §1); singular at θ = 2π, where the
 /// closed form returns non-finite values (callers check).
 pub fn jl_inv(phi: Vector3<f64>) -> Matrix3<f64> {
     let theta = phi.norm();
@@ -255,7 +255,7 @@ pub fn jl_inv(phi: Vector3<f64>) -> Matrix3<f64> {
     Matrix3::identity() - s * 0.5 + s * s * gamma
 }
 
-/// World-frame angular velocity `ω = J_l(φ) φ̇` (SPEC 1).
+/// World-frame angular velocity `ω = J_l(φ) φ̇` (math.md §1).
 #[inline]
 pub fn angular_velocity(phi: Vector3<f64>, phi_dot: Vector3<f64>) -> Vector3<f64> {
     apply_jl(&jl_coefficients(phi.norm()), &phi, &phi_dot)
@@ -268,7 +268,7 @@ fn apply_jl(k: &JlCoefficients, phi: &Vector3<f64>, v: &Vector3<f64>) -> Vector3
     v + pxv * k.a + phi.cross(&pxv) * k.b
 }
 
-/// Angular velocity and acceleration (SPEC 1):
+/// Angular velocity and acceleration (math.md §1):
 /// `ω̇ = J_l φ̈ + c₁ c (φ × φ̇) + c₂ c φ × (φ × φ̇) + b φ̇ × (φ × φ̇)`, `c = φᵀφ̇`.
 #[inline]
 pub fn angular_velocity_acceleration(
@@ -281,7 +281,7 @@ pub fn angular_velocity_acceleration(
 }
 
 /// Makes a quaternion sequence sign-continuous in place: `Q_k ← −Q_k` when `Q_kᵀQ_{k−1} < 0`
-/// (SPEC 6).
+/// (math.md §6).
 pub fn make_sign_continuous(q: &mut [Quat]) {
     for k in 1..q.len() {
         if q[k].dot(q[k - 1]) < 0.0 {
@@ -291,7 +291,7 @@ pub fn make_sign_continuous(q: &mut [Quat]) {
 }
 
 /// The demonstration's error curve `e_k = 2 log(Q_g,d ⊗ Q̄_k)` on the continuous branch that is
-/// zero at the end (SPEC 6). Built backwards: with the principal `r = θu`, `e_k = (θ + 2πm)u`,
+/// zero at the end (math.md §6). Built backwards: with the principal `r = θu`, `e_k = (θ + 2πm)u`,
 /// the lift nearest `e_{k+1}` (ARCHITECTURE.md). Expects sign-continuous unit quaternions.
 pub fn demo_error_branch(q: &[Quat]) -> Vec<Vector3<f64>> {
     let n = q.len();

@@ -1,4 +1,4 @@
-//! Step sizes for which Euler and RK4 stay stable on the transformation system (SPEC 7 leaves
+//! Step sizes for which Euler and RK4 stay stable on the transformation system (math.md §7 leaves
 //! the step size to the caller; an exploding or NaN trajectory is never a useful answer).
 
 use crate::config::{check_positive, Gains};
@@ -45,7 +45,7 @@ fn amplification(gains: Gains, integrator: Integrator, h: f64) -> f64 {
     }
 }
 
-/// Refuses a step `dt` for which the integration of SPEC 7 would diverge (SPEC 7 leaves the
+/// Refuses a step `dt` for which the integration of math.md §7 would diverge (math.md §7 leaves the
 /// step size to the caller; an exploding or NaN trajectory is never a useful answer).
 pub fn check_stable(gains: Gains, integrator: Integrator, dt: f64, tau: f64) -> Result<()> {
     // 1 + 1e-12: the marginal case |R| = 1 (e.g. Euler at dt = 4τ/α_z, critically damped)

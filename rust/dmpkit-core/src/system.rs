@@ -1,5 +1,6 @@
-//! One fitted transformation system of dimension `D` and its time integration (SPEC 6–7,
-//! SPEC 10). Position, orientation (in error coordinates) and the N-D DMP are all instances of
+//! One fitted transformation system of dimension `D` and its time integration (math.md §6–7,
+//! any dimension). Position, orientation (in error coordinates) and the N-D DMP are all instances
+//! of
 //! it.
 
 use nalgebra::{Dim, Dyn, Vector3};
@@ -35,7 +36,7 @@ where
     pub duration_demo: f64,
     /// ẏ_d(t₀) (orientation: ė_d(t₀)), for `InitialVelocity::Demo`.
     pub initial_velocity: Vector<D>,
-    /// Demo plane normal of SPEC 5 (3-D systems only), when defined.
+    /// Demo plane normal of math.md §5 (3-D systems only), when defined.
     pub plane_normal: Option<Vector3<f64>>,
 }
 
@@ -93,7 +94,7 @@ where
     })
 }
 
-/// Fits one system to the samples `y` (one column per sample) (SPEC 6): derivatives, `f_k`,
+/// Fits one system to the samples `y` (one column per sample) (math.md §6): derivatives, `f_k`,
 /// targets, weights. Optional `y_dot`, `y_ddot` replace the numerical derivatives.
 pub fn fit_system<D: Dim>(
     cfg: &DmpConfig,
@@ -320,7 +321,7 @@ where
         self.weights.shape_generic().0
     }
 
-    /// The law of SPEC 3–4 (SPEC 10) for an execution (see [`Formulation::law`]).
+    /// The law of math.md §3–4 for an execution (see [`Formulation::law`]).
     pub fn law(
         &self,
         goal: Vector<D>,
@@ -348,7 +349,7 @@ where
         self.basis.forcing(&self.weights, x, out)
     }
 
-    /// The start state of SPEC 7: `y₀`, `x = 1`, `z₀` by `rule`.
+    /// The start state of math.md §7: `y₀`, `x = 1`, `z₀` by `rule`.
     pub fn initial_state(&self, law: &Law<D>, y0: Vector<D>, rule: InitialVelocity) -> State<D> {
         let d = self.dim();
         let z = match rule {
@@ -397,7 +398,7 @@ where
         law.rhs_into(self.gains, y, z, f, *x, r);
     }
 
-    /// The phases at the end and (for RK4) the middle of a step from `x` (SPEC 7).
+    /// The phases at the end and (for RK4) the middle of a step from `x` (math.md §7).
     #[inline]
     pub fn step_phases(&self, x: f64, dt: f64, tau: f64) -> (f64, f64) {
         (
@@ -406,7 +407,7 @@ where
         )
     }
 
-    /// Advances `s` by `dt` (SPEC 7: forward Euler or RK4, phase exact). Allocation-free.
+    /// Advances `s` by `dt` (math.md §7: forward Euler or RK4, phase exact). Allocation-free.
     #[inline]
     pub fn step(
         &self,
@@ -480,7 +481,7 @@ where
         law.rhs_into(g, y, z, f, x1, r);
     }
 
-    /// One runner step (SPEC 7) that keeps the state when the result would not be finite.
+    /// One runner step (math.md §7) that keeps the state when the result would not be finite.
     #[inline]
     #[allow(clippy::too_many_arguments)]
     pub fn step_checked(

@@ -1,4 +1,4 @@
-//! The regression of training (SPEC 6): numerical derivatives, and the weights by locally
+//! The regression of training (math.md §6): numerical derivatives, and the weights by locally
 //! weighted regression or (ridge) least squares. What a formulation does with the targets is in
 //! `formulation.rs`.
 
@@ -10,7 +10,8 @@ use crate::error::Result;
 use crate::linalg::{Alloc, Columns, DefaultAllocator, Vector};
 use crate::options::TrainMethod;
 
-/// `numpy.gradient(v, t, axis=0, edge_order=2)`, formula for formula (SPEC 6), including NumPy's
+/// `numpy.gradient(v, t, axis=0, edge_order=2)`, formula for formula (math.md §6), including
+/// NumPy's
 /// uniform-spacing path (taken when every `t_{k+1} − t_k` is bit-identical), so that the Rust and
 /// NumPy backends see the same derivatives. `v` has one column per sample, `t.len() ≥ 3`.
 pub fn gradient<D: Dim>(v: &Columns<D>, t: &[f64]) -> Result<Columns<D>>
@@ -60,7 +61,7 @@ where
     Ok(out)
 }
 
-/// Weights per kernel and dimension (SPEC 6): one column per kernel.
+/// Weights per kernel and dimension (math.md §6): one column per kernel.
 pub fn fit_weights<D: Dim>(
     basis: &Basis,
     x: &[f64],

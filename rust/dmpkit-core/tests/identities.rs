@@ -1,4 +1,4 @@
-//! SPEC 8: a generalised rollout is an exact transform of the reproduction rollout, to
+//! math.md §8: a generalised rollout is an exact transform of the reproduction rollout, to
 //! round-off, for every formulation, position and orientation, Euler and RK4.
 
 use dmpkit_core::{
@@ -74,7 +74,7 @@ fn rows(v: &[f64]) -> Vec<Vector3<f64>> {
         .collect()
 }
 
-/// `u` of SPEC 8 (bio): `τ²ü + α_zτu̇ + α_zβ_z u = α_zβ_z x`, `u(0) = 1`, same scheme.
+/// `u` of math.md §8 (bio): `τ²ü + α_zτu̇ + α_zβ_z u = α_zβ_z x`, `u(0) = 1`, same scheme.
 fn bio_u(integrator: Integrator, dt: f64, tau: f64, steps: usize) -> Vec<f64> {
     let ab = ALPHA_Z * BETA_Z;
     let rhs = |u: f64, v: f64, x: f64| ALPHA_Z * (BETA_Z * (0.0 - u) - v) + ab * x;

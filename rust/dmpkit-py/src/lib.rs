@@ -15,7 +15,7 @@ use pyo3::prelude::*;
 use convert::{out2, rotation, vec3, RotationArg, Shared};
 use errors::{to_py, Res};
 
-/// `R_g` for unit directions `n_d` → `n` (SPEC 5); `demo_plane_normal` serves `Planar` without
+/// `R_g` for unit directions `n_d` → `n` (math.md §5); `demo_plane_normal` serves `Planar` without
 /// an explicit demo normal.
 #[pyfunction]
 #[pyo3(signature = (n_d, n, rotation_spec, demo_plane_normal=None))]

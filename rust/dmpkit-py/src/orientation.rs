@@ -28,7 +28,7 @@ type BatchTraj<'py> = (
     Bound<'py, PyArray3<f64>>,
 );
 
-/// Unit-quaternion orientation DMP engine (SPEC 4, 6, 7).
+/// Unit-quaternion orientation DMP engine (math.md §4, 6, 7).
 #[pyclass(module = "dmpkit._core", name = "OrientationEngine", frozen)]
 pub struct OrientationEngine {
     pub inner: Shared<OrientationDmp>,
