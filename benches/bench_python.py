@@ -1,6 +1,6 @@
 """Side-by-side timings from Python: the Rust backend, the NumPy reference backend and, when it
-is installed, movement_primitives, on the issue's reference problem (one 3-D demonstration of
-3851 samples at 500 Hz, 100 kernels).
+is installed, movement_primitives, on the reference problem: one 3-D demonstration of 3851
+samples at 500 Hz with 100 kernels, and a 7-joint motion with the same timing.
 
     python benches/bench_python.py            # full run (~1 min)
     python benches/bench_python.py --quick    # fewer repeats, smaller batch
@@ -25,6 +25,8 @@ import numpy as np
 import dmpkit
 
 SAMPLES = 3851
+#: Memory limit for the batch measurement (bytes): the default bound of one call is 2 GiB.
+BATCH_MEMORY = 8 << 30
 DT = 0.002
 N_KERNELS = 100
 
@@ -45,6 +47,19 @@ def demo() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     q = np.hstack([w1 * q0[0] - v1 @ q0[1:, None], w1 * q0[1:] + q0[0] * v1 + np.cross(v1, q0[1:])])
     return t, y, q
 
+
+def joint_demo(t: np.ndarray) -> np.ndarray:
+    """Seven joints from one configuration to another, each with its own bump, shape (T, 7)."""
+    u = t / t[-1]
+    s = u**3 * (10 - 15 * u + 6 * u**2)
+    q0 = np.array([0.1, -0.4, 0.2, 1.1, -0.3, 0.6, 0.0])
+    qg = np.array([0.9, 0.3, -0.5, 1.6, 0.4, -0.2, 1.2])
+    bump = 0.1 * np.sqrt(np.arange(1, 8))[None, :] * np.sin(3 * s)[:, None]
+    return q0 + s[:, None] * (qg - q0) + bump
+
+
+J_START = np.array([0.0, -0.3, 0.3, 1.0, -0.2, 0.5, 0.1])
+J_GOAL = np.array([1.0, 0.2, -0.6, 1.5, 0.5, -0.1, 1.4])
 
 START, GOAL = np.array([-0.1, 0.0, 0.05]), np.array([0.4, 0.05, 0.7])
 Q_START, Q_GOAL = np.array([0.74, 0.51, -0.42, 0.13]), np.array([0.72, -0.39, 0.48, -0.31])
@@ -112,13 +127,35 @@ def dmpkit_rows(backend: str, repeats: int, batch: int) -> dict[str, float]:
     out["rollout 3850 steps, position + orientation"] = median_time(
         lambda: cart.rollout(START, GOAL, Q_START, Q_GOAL, DT), reps
     )
+    # a 7-D joint-space DMP on the same timing
+    yj = joint_demo(t)
+    joints = dmpkit.DMP(n_kernels=N_KERNELS, backend=backend)
+    out["train, 7 joints"] = median_time(lambda: joints.fit(t, yj), reps)
+    out["one step from Python, 7 joints"] = median_time(
+        fresh_steps(lambda: joints.start(J_START, J_GOAL), steps), reps, steps
+    )
+    if not slow:
+        jbuf = np.zeros(22)
+        jrun = joints.start(J_START, J_GOAL)
+
+        def jinto() -> None:
+            s = jrun.step_into
+            for _ in range(steps):
+                s(DT, jbuf)
+
+        out["one step_into(dt, buffer), 7 joints"] = median_time(jinto, reps, steps)
+    out["rollout 3850 steps, 7 joints"] = median_time(
+        lambda: joints.rollout(J_START, J_GOAL, DT), reps
+    )
     if not slow:
         rng = np.random.default_rng(0)
         starts = START + rng.normal(0, 0.05, (batch, 3))
         goals = GOAL + rng.normal(0, 0.05, (batch, 3))
-        out[f"rollout_batch, {batch} goals"] = median_time(
-            lambda: pos.rollout_batch(starts, goals, DT), max(1, repeats // 20)
-        )
+        # 10 000 rollouts of 3851 samples hold 2.8 GB: above the default limit of one call
+        with dmpkit.memory_limit(BATCH_MEMORY):
+            out[f"rollout_batch, {batch} goals"] = median_time(
+                lambda: pos.rollout_batch(starts, goals, DT), max(1, repeats // 20)
+            )
         out[f"{batch} rollouts in a Python loop"] = median_time(
             lambda: [pos.rollout(s, g, DT) for s, g in zip(starts, goals)], 1
         )
@@ -144,7 +181,8 @@ def batch_only(batch: int) -> float:
     rng = np.random.default_rng(0)
     starts = START + rng.normal(0, 0.05, (batch, 3))
     goals = GOAL + rng.normal(0, 0.05, (batch, 3))
-    return median_time(lambda: pos.rollout_batch(starts, goals, DT), 2)
+    with dmpkit.memory_limit(BATCH_MEMORY):
+        return median_time(lambda: pos.rollout_batch(starts, goals, DT), 2)
 
 
 def movement_primitives_rows(repeats: int) -> dict[str, float] | None:
@@ -186,6 +224,21 @@ def movement_primitives_rows(repeats: int) -> dict[str, float] | None:
         lambda: pos.open_loop(step_function=euler), reps
     )
     out["rollout 3850 steps, position + orientation"] = median_time(cart.open_loop, reps)
+    joints = DMP(n_dims=7, execution_time=T, dt=DT, n_weights_per_dim=N_KERNELS)
+    yj = joint_demo(t)
+    out["train, 7 joints"] = median_time(lambda: joints.imitate(t, yj), reps)
+    joints.configure(start_y=J_START, goal_y=J_GOAL)
+
+    def jsteps() -> None:
+        joints.reset()
+        yy, yd = J_START.copy(), np.zeros(7)
+        for _ in range(n):
+            yy, yd = joints.step(yy, yd, step_function=euler)
+
+    out["one step from Python, 7 joints"] = median_time(jsteps, reps, n)
+    out["rollout 3850 steps, 7 joints"] = median_time(
+        lambda: joints.open_loop(step_function=euler), reps
+    )
     return out
 
 

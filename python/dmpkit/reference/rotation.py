@@ -208,7 +208,7 @@ def demo_plane_normal(y) -> np.ndarray | None:
     numpy.ndarray, shape (3,), or None
     """
     y = np.asarray(y, dtype=np.float64)
-    _, _, vt = np.linalg.svd(y - y.mean(axis=0))
+    _, _, vt = np.linalg.svd(y - y.mean(axis=0), full_matrices=False)
     p = vt[-1]
     rel = y[:-1] - y[0]
     step = y[1:] - y[:-1]

@@ -40,6 +40,7 @@ mod config;
 pub mod constants;
 mod error;
 mod execution;
+mod fastexp;
 mod formulation;
 pub mod interrupt;
 mod least_squares;

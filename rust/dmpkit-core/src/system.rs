@@ -12,7 +12,7 @@ use crate::formulation::{Formulation, Law, TargetMap};
 use crate::linalg::{scaled_norm, Alloc, Columns, DefaultAllocator, Vector};
 use crate::options::{InitialVelocity, Integrator};
 use crate::rotation::RotationSpec;
-use crate::train::{fit_weights, gradient};
+use crate::train::{fit_weights, Stencil};
 
 /// A fitted system: basis, weights and what execution needs of the demonstration.
 #[derive(Clone, Debug, PartialEq)]
@@ -54,7 +54,8 @@ where
 }
 
 /// Work values a fit holds per demonstration sample and dimension (derivatives, targets) and per
-/// sample (phase, and for orientation the quaternions and the error curve), rounded up.
+/// sample (phase, derivative stencil, and for orientation the quaternions and the error curve),
+/// rounded up.
 const FIT_VALUES_PER_SAMPLE_AND_DIM: u128 = 4;
 const FIT_VALUES_PER_SAMPLE: u128 = 12;
 
@@ -116,26 +117,38 @@ where
     check_positive("tau_demo", tau_d)?;
     // each phase below is one pass over the samples: check for an interruption between them
     let mut ticker = crate::interrupt::Ticker::new();
-    let y0 = y.column(0);
-    let extent = y
-        .column_iter()
+    let dv = y.nrows();
+    let samples = || y.as_slice().chunks_exact(dv);
+    let y0 = &y.as_slice()[..dv];
+    // max_k |y_k − y_0|: the plain sum of squares, and the overflow-safe scaled norm only if
+    // that sum left the normal range
+    let mut offset = vec![0.0; dv];
+    let extent = samples()
         .map(|p| {
-            let d: Vec<f64> = p.iter().zip(y0.iter()).map(|(a, b)| a - b).collect();
-            scaled_norm(&d)
+            for ((o, a), b) in offset.iter_mut().zip(p).zip(y0) {
+                *o = a - b;
+            }
+            let sq: f64 = offset.iter().map(|c| c * c).sum();
+            if sq.is_finite() && sq >= f64::MIN_POSITIVE {
+                sq.sqrt()
+            } else {
+                scaled_norm(&offset)
+            }
         })
         .fold(0.0, f64::max);
     let warnings = cfg
         .formulation
         .check_encodable(&frame.map, extent, frame.what)?;
 
+    let stencil = Stencil::new(t)?;
     let yd = match y_dot {
         Some(v) => v,
-        None => gradient(y, t)?,
+        None => stencil.apply(y)?,
     };
     ticker.tick(0)?;
     let ydd = match y_ddot {
         Some(v) => v,
-        None => gradient(&yd, t)?,
+        None => stencil.apply(&yd)?,
     };
     ticker.tick(0)?;
     let Gains { alpha_z, beta_z } = cfg.gains;
@@ -146,11 +159,11 @@ where
     );
     // f_k = τ_d² ÿ_k + α_z τ_d ẏ_k + α_zβ_z (y_k − g_d), overwriting ÿ
     let mut f = ydd;
-    for k in 0..n {
-        for j in 0..f.nrows() {
-            f[(j, k)] = f[(j, k)] * (tau_d * tau_d)
-                + yd[(j, k)] * (alpha_z * tau_d)
-                + (y[(j, k)] - frame.goal[j]) * (alpha_z * beta_z);
+    let goal = frame.goal.as_slice();
+    let rows = f.as_mut_slice().chunks_exact_mut(dv);
+    for ((fk, yk), ydk) in rows.zip(samples()).zip(yd.as_slice().chunks_exact(dv)) {
+        for (((fi, yi), ydi), gi) in fk.iter_mut().zip(yk).zip(ydk).zip(goal) {
+            *fi = *fi * (tau_d * tau_d) + ydi * (alpha_z * tau_d) + (yi - gi) * (alpha_z * beta_z);
         }
     }
     ticker.tick(0)?;

@@ -10,55 +10,112 @@ use crate::error::Result;
 use crate::linalg::{Alloc, Columns, DefaultAllocator, Vector};
 use crate::options::TrainMethod;
 
-/// `numpy.gradient(v, t, axis=0, edge_order=2)`, formula for formula (math.md §6), including
-/// NumPy's
-/// uniform-spacing path (taken when every `t_{k+1} − t_k` is bit-identical), so that the Rust and
-/// NumPy backends see the same derivatives. `v` has one column per sample, `t.len() ≥ 3`.
-pub fn gradient<D: Dim>(v: &Columns<D>, t: &[f64]) -> Result<Columns<D>>
-where
-    DefaultAllocator: Alloc<D>,
-{
-    let n = v.ncols();
-    debug_assert!(n >= 3 && t.len() == n);
-    let (d, _) = v.shape_generic();
-    let mut dx = crate::memory::with_capacity(n - 1)?;
-    dx.extend(t.windows(2).map(|w| w[1] - w[0]));
-    let mut out = Columns::<D>::zeros_generic(d, Dyn(n));
-    // one stencil (a, b, c) on samples (k0, k0 + 1, k0 + 2) into column k
-    let put = |out: &mut Columns<D>, k: usize, k0: usize, (a, b, c): (f64, f64, f64)| {
-        for j in 0..d.value() {
-            out[(j, k)] = v[(j, k0)] * a + v[(j, k0 + 1)] * b + v[(j, k0 + 2)] * c;
+/// The derivative stencil of `numpy.gradient(v, t, axis=0, edge_order=2)` on the time stamps
+/// `t` (math.md §6), formula for formula, including NumPy's uniform-spacing path (taken when
+/// every `t_{k+1} − t_k` is bit-identical), so that the Rust and NumPy backends see the same
+/// derivatives. Built once per fit and applied to the samples and to their first derivatives.
+pub struct Stencil {
+    /// The spacing when it is uniform.
+    uniform: Option<f64>,
+    /// Otherwise `(a, b, c)` per sample: `v'_k = a v_{k0} + b v_{k0+1} + c v_{k0+2}` with
+    /// `k0 = 0` at the first sample, `n − 3` at the last and `k − 1` in between.
+    weights: Vec<[f64; 3]>,
+}
+
+impl Stencil {
+    /// The stencil of `t` (`t.len() ≥ 3`, increasing).
+    ///
+    /// # Errors
+    /// `TooLarge` / `OutOfMemory` when its `3·t.len()` values do not fit the memory limit.
+    pub fn new(t: &[f64]) -> Result<Self> {
+        let n = t.len();
+        debug_assert!(n >= 3);
+        let h = t[1] - t[0];
+        if t.windows(2).all(|w| w[1] - w[0] == h) {
+            return Ok(Stencil {
+                uniform: Some(h),
+                weights: Vec::new(),
+            });
         }
-    };
-    if dx.iter().all(|&s| s == dx[0]) {
-        let h = dx[0];
-        for k in 1..n - 1 {
-            for j in 0..d.value() {
-                out[(j, k)] = (v[(j, k + 1)] - v[(j, k - 1)]) / (2.0 * h);
+        let mut weights = crate::memory::with_capacity(n)?;
+        let (d1, d2) = (t[1] - t[0], t[2] - t[1]);
+        weights.push([
+            -(2.0 * d1 + d2) / (d1 * (d1 + d2)),
+            (d1 + d2) / (d1 * d2),
+            -d1 / (d2 * (d1 + d2)),
+        ]);
+        weights.extend(t.windows(3).map(|w| {
+            let (d1, d2) = (w[1] - w[0], w[2] - w[1]);
+            [
+                -d2 / (d1 * (d1 + d2)),
+                (d2 - d1) / (d1 * d2),
+                d1 / (d2 * (d1 + d2)),
+            ]
+        }));
+        let (d1, d2) = (t[n - 2] - t[n - 3], t[n - 1] - t[n - 2]);
+        weights.push([
+            d2 / (d1 * (d1 + d2)),
+            -(d2 + d1) / (d1 * d2),
+            (2.0 * d2 + d1) / (d2 * (d1 + d2)),
+        ]);
+        Ok(Stencil {
+            uniform: None,
+            weights,
+        })
+    }
+
+    /// The derivative of `v` (one column per sample, as many samples as the stencil's stamps).
+    ///
+    /// # Errors
+    /// `TooLarge` / `OutOfMemory` when the result does not fit the memory limit.
+    pub fn apply<D: Dim>(&self, v: &Columns<D>) -> Result<Columns<D>>
+    where
+        DefaultAllocator: Alloc<D>,
+    {
+        let (d, _) = v.shape_generic();
+        let (dv, n) = (d.value(), v.ncols());
+        // on the raw columns (sample k is values[k·D..(k+1)·D]): consecutive triples of
+        // samples, without index checks
+        let src = v.as_slice();
+        let mut out = crate::memory::zeros(n * dv)?;
+        let sample = |k: usize| &src[k * dv..(k + 1) * dv];
+        let triples = || {
+            let s = src.chunks_exact(dv);
+            s.clone().zip(s.clone().skip(1)).zip(s.skip(2))
+        };
+        let put = |o: &mut [f64], ((p, q), r): ((&[f64], &[f64]), &[f64]), [a, b, c]: [f64; 3]| {
+            for (((o, p), q), r) in o.iter_mut().zip(p).zip(q).zip(r) {
+                *o = p * a + q * b + r * c;
+            }
+        };
+        let (first, rest) = out.split_at_mut(dv);
+        let (inner, last) = rest.split_at_mut((n - 2) * dv);
+        let ends = (
+            ((sample(0), sample(1)), sample(2)),
+            ((sample(n - 3), sample(n - 2)), sample(n - 1)),
+        );
+        match self.uniform {
+            Some(h) => {
+                put(first, ends.0, [-1.5 / h, 2.0 / h, -0.5 / h]);
+                for (o, ((p, _), r)) in inner.chunks_exact_mut(dv).zip(triples()) {
+                    for ((o, p), r) in o.iter_mut().zip(p).zip(r) {
+                        *o = (r - p) / (2.0 * h);
+                    }
+                }
+                put(last, ends.1, [0.5 / h, -2.0 / h, 1.5 / h]);
+            }
+            None => {
+                put(first, ends.0, self.weights[0]);
+                let rows = inner.chunks_exact_mut(dv).zip(triples());
+                for ((o, s), &w) in rows.zip(&self.weights[1..n - 1]) {
+                    put(o, s, w);
+                }
+                put(last, ends.1, self.weights[n - 1]);
             }
         }
-        put(&mut out, 0, 0, (-1.5 / h, 2.0 / h, -0.5 / h));
-        put(&mut out, n - 1, n - 3, (0.5 / h, -2.0 / h, 1.5 / h));
-        return Ok(out);
+        debug_assert_eq!(out.len(), n * dv);
+        Ok(Columns::<D>::from_vec_generic(d, Dyn(n), out))
     }
-    for k in 1..n - 1 {
-        let (d1, d2) = (dx[k - 1], dx[k]);
-        let a = -d2 / (d1 * (d1 + d2));
-        let b = (d2 - d1) / (d1 * d2);
-        let c = d1 / (d2 * (d1 + d2));
-        put(&mut out, k, k - 1, (a, b, c));
-    }
-    let (d1, d2) = (dx[0], dx[1]);
-    let a = -(2.0 * d1 + d2) / (d1 * (d1 + d2));
-    let b = (d1 + d2) / (d1 * d2);
-    let c = -d1 / (d2 * (d1 + d2));
-    put(&mut out, 0, 0, (a, b, c));
-    let (d1, d2) = (dx[n - 3], dx[n - 2]);
-    let a = d2 / (d1 * (d1 + d2));
-    let b = -(d2 + d1) / (d1 * d2);
-    let c = (2.0 * d2 + d1) / (d2 * (d1 + d2));
-    put(&mut out, n - 1, n - 3, (a, b, c));
-    Ok(out)
 }
 
 /// Weights per kernel and dimension (math.md §6): one column per kernel.
@@ -85,6 +142,67 @@ where
     }
 }
 
+/// Samples per block of kernel activations in [`lwr`] (two stack arrays of this many values).
+const EXP_BLOCK: usize = 256;
+
+/// `acc += Σ_k ψ_k x_k f_k` over one block (`f` holds the block's samples, `acc.len()` values
+/// each), returning `Σ_k ψ_k x_k²`. Dimensions up to 8 take a copy of the loop specialised to
+/// their length, which the compiler unrolls into registers.
+fn accumulate(acc: &mut [f64], xs: &[f64], psi: &[f64], f: &[f64]) -> f64 {
+    fn fixed<const N: usize>(acc: &mut [f64], xs: &[f64], psi: &[f64], f: &[f64]) -> f64 {
+        // even and odd samples in two sets of sums: two chains of additions in flight instead
+        // of one, whose latency bounded the loop
+        let (mut even, mut odd) = ([0.0; N], [0.0; N]);
+        let (mut den_even, mut den_odd) = (0.0, 0.0);
+        let pairs = xs.chunks_exact(2).zip(psi.chunks_exact(2));
+        for ((x2, p2), f2) in pairs.zip(f.chunks_exact(2 * N)) {
+            let (a0, a1) = (p2[0] * x2[0], p2[1] * x2[1]);
+            let (f0, f1) = f2.split_at(N);
+            for ((s, v), a) in even.iter_mut().zip(f0).zip([a0; N]) {
+                *s += v * a;
+            }
+            for ((s, v), a) in odd.iter_mut().zip(f1).zip([a1; N]) {
+                *s += v * a;
+            }
+            den_even += a0 * x2[0];
+            den_odd += a1 * x2[1];
+        }
+        if xs.len() % 2 == 1 {
+            let k = xs.len() - 1;
+            let a = psi[k] * xs[k];
+            for (s, v) in even.iter_mut().zip(&f[k * N..]) {
+                *s += v * a;
+            }
+            den_even += a * xs[k];
+        }
+        for ((o, e), d) in acc.iter_mut().zip(even).zip(odd) {
+            *o += e + d;
+        }
+        den_even + den_odd
+    }
+    match acc.len() {
+        1 => fixed::<1>(acc, xs, psi, f),
+        2 => fixed::<2>(acc, xs, psi, f),
+        3 => fixed::<3>(acc, xs, psi, f),
+        4 => fixed::<4>(acc, xs, psi, f),
+        5 => fixed::<5>(acc, xs, psi, f),
+        6 => fixed::<6>(acc, xs, psi, f),
+        7 => fixed::<7>(acc, xs, psi, f),
+        8 => fixed::<8>(acc, xs, psi, f),
+        dv => {
+            let mut den = 0.0;
+            for ((&xk, &p), fk) in xs.iter().zip(psi).zip(f.chunks_exact(dv)) {
+                let a = p * xk;
+                for (s, v) in acc.iter_mut().zip(fk) {
+                    *s += v * a;
+                }
+                den += a * xk;
+            }
+            den
+        }
+    }
+}
+
 /// `w_i = Σ_k Ψ_i(x_k) x_k F_d,k / Σ_k Ψ_i(x_k) x_k²`, 0 when the denominator is 0. Each kernel
 /// sums over the samples where it is not negligible (within 1e-16 of its largest activation;
 /// see [`Basis::sample_windows`]).
@@ -107,11 +225,23 @@ where
                 let (c, h) = (basis.centers[i], basis.widths[i]);
                 let mut num = crate::linalg::zeros(d);
                 let mut den = 0.0;
-                for (k, &xk) in x.iter().enumerate().take(hi).skip(lo) {
-                    let dk = xk - c;
-                    let psi = (-h * dk * dk).exp();
-                    num.axpy(psi * xk, &fd.column(k), 1.0);
-                    den += psi * xk * xk;
+                // the window in blocks: the block's activations at once (a vectorised exp, on
+                // the stack), then the sums on the raw columns (sample k is values[k·D..(k+1)·D])
+                let (values, dv) = (fd.as_slice(), d.value());
+                let acc = num.as_mut_slice();
+                let mut args = [0.0; EXP_BLOCK];
+                let mut psi = [0.0; EXP_BLOCK];
+                let blocks = x[lo..hi]
+                    .chunks(EXP_BLOCK)
+                    .zip(values[lo * dv..hi * dv].chunks(EXP_BLOCK * dv));
+                for (xs, fs) in blocks {
+                    let (args, psi) = (&mut args[..xs.len()], &mut psi[..xs.len()]);
+                    for (a, &xk) in args.iter_mut().zip(xs) {
+                        let dk = xk - c;
+                        *a = -h * dk * dk;
+                    }
+                    crate::fastexp::exp_into(args, psi);
+                    den += accumulate(acc, xs, psi, fs);
                 }
                 if den == 0.0 {
                     num.fill(0.0);
@@ -146,7 +276,7 @@ mod tests {
                 let s = t[k];
                 [s * s, 3.0 * s - 1.0, -2.0 * s * s + s][j]
             });
-            let g = gradient(&v, &t).unwrap();
+            let g = Stencil::new(&t).unwrap().apply(&v).unwrap();
             for (k, &s) in t.iter().enumerate() {
                 let exact = [2.0 * s, 3.0, -4.0 * s + 1.0];
                 for j in 0..3 {
