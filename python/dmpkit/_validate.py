@@ -328,12 +328,17 @@ def as_times(t: Any, name: str = "t") -> np.ndarray:
         )
     _finite(a, name)
     d = np.diff(a)
-    if np.any(d <= 0):
+    d_min, d_max = float(d.min()), float(d.max())
+    if d_min <= 0:
         k = int(np.argmax(d <= 0))
         raise DMPError(
             f"{name}: time stamps must be strictly increasing, but {name}[{k + 1}] = {a[k + 1]} "
             f"<= {name}[{k}] = {a[k]}"
         )
+    # the median is at most the longest step: when no step is below MIN_STEP_REL times the
+    # longest, none is below that fraction of the median, and the median is not needed
+    if d_min >= MIN_STEP_REL * d_max:
+        return np.ascontiguousarray(a)
     med = float(np.median(d))
     short = d < MIN_STEP_REL * med
     if np.any(short):
@@ -349,9 +354,16 @@ def as_times(t: Any, name: str = "t") -> np.ndarray:
 
 
 def _check_quat_norms(a: np.ndarray, name: str) -> None:
-    # scaled by the largest component: huge (1e200) quaternions are valid and must not overflow
-    s = np.max(np.abs(a), axis=-1, keepdims=True)
-    norms = np.linalg.norm(a / np.where(s > 0, s, 1.0), axis=-1) * s[..., 0]
+    # the plain sum of squares, and for the rows where it left the normal range the norm scaled
+    # by the largest component: huge (1e200) quaternions are valid and must not overflow
+    rows = a.reshape(-1, 4)
+    sq = np.einsum("ij,ij->i", rows, rows)
+    norms = np.sqrt(sq)
+    odd = ~(np.isfinite(sq) & (sq >= np.finfo(np.float64).tiny))
+    if np.any(odd):
+        b = rows[odd]
+        s = np.max(np.abs(b), axis=-1, keepdims=True)
+        norms[odd] = np.linalg.norm(b / np.where(s > 0, s, 1.0), axis=-1) * s[:, 0]
     if np.any(norms < QUAT_MIN_NORM):
         k = int(np.argmin(norms))
         where = "" if a.ndim == 1 else f" (row {k})"

@@ -219,6 +219,15 @@ pub fn check_times(t: &[f64]) -> Result<()> {
             ),
         });
     }
+    // the median is at most the longest step: when no step is below MIN_STEP_REL times the
+    // longest, none is below that fraction of the median, and the median (a sort) is not needed
+    let (shortest, longest) = t.windows(2).fold((f64::INFINITY, 0.0f64), |(lo, hi), w| {
+        let d = w[1] - w[0];
+        (lo.min(d), hi.max(d))
+    });
+    if shortest >= MIN_STEP_REL * longest {
+        return Ok(());
+    }
     let mut steps: Vec<f64> = crate::memory::with_capacity(t.len() - 1)?;
     steps.extend(t.windows(2).map(|w| w[1] - w[0]));
     let median = median(&mut steps);

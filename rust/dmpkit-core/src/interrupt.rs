@@ -8,7 +8,7 @@
 //! (plain Rust use) nothing is ever interrupted and the checks cost one comparison per few
 //! thousand iterations.
 
-use std::cell::RefCell;
+use std::cell::{Cell, RefCell};
 use std::time::{Duration, Instant};
 
 use crate::error::{DmpError, Result};
@@ -18,6 +18,9 @@ pub type Poll = Box<dyn FnMut() -> bool>;
 
 thread_local! {
     static POLL: RefCell<Option<Poll>> = const { RefCell::new(None) };
+    /// When the poll function last ran (or was registered): shared by every [`Ticker`] of the
+    /// call, so a phase that starts its own ticker does not restart the interval.
+    static LAST_POLL: Cell<Option<Instant>> = const { Cell::new(None) };
 }
 
 /// Iterations between two looks at the clock in a [`Ticker`] (a few hundred microseconds of
@@ -31,15 +34,17 @@ pub const POLL_INTERVAL: Duration = Duration::from_millis(50);
 /// Runs `f` with `poll` registered on this thread (restoring any previous one afterwards).
 pub fn with_poll<R>(poll: Poll, f: impl FnOnce() -> R) -> R {
     let previous = POLL.with(|p| p.borrow_mut().replace(poll));
+    let previous_time = LAST_POLL.with(|l| l.replace(Some(Instant::now())));
     // restore on every exit path, unwinding included
-    struct Restore(Option<Poll>);
+    struct Restore(Option<Poll>, Option<Instant>);
     impl Drop for Restore {
         fn drop(&mut self) {
             let prev = self.0.take();
             POLL.with(|p| *p.borrow_mut() = prev);
+            LAST_POLL.with(|l| l.set(self.1));
         }
     }
-    let _restore = Restore(previous);
+    let _restore = Restore(previous, previous_time);
     f()
 }
 
@@ -50,6 +55,7 @@ pub fn active() -> bool {
 
 /// Calls this thread's poll function; `false` when there is none.
 pub fn poll() -> bool {
+    LAST_POLL.with(|l| l.set(Some(Instant::now())));
     POLL.with(|p| match p.try_borrow_mut() {
         Ok(mut g) => g.as_mut().is_some_and(|f| f()),
         // re-entered from inside the poll function itself: nothing to do
@@ -61,16 +67,12 @@ pub fn poll() -> bool {
 /// calling the poll function at most every [`POLL_INTERVAL`].
 pub struct Ticker {
     active: bool,
-    last: Instant,
 }
 
 impl Ticker {
-    /// A ticker for one call.
+    /// A ticker for one loop (or several) of a call.
     pub fn new() -> Self {
-        Ticker {
-            active: active(),
-            last: Instant::now(),
-        }
+        Ticker { active: active() }
     }
 
     /// To be called with the loop index; `Err(Interrupted)` when the caller asked to stop.
@@ -84,10 +86,10 @@ impl Ticker {
 
     #[cold]
     fn check(&mut self) -> Result<()> {
-        if self.last.elapsed() < POLL_INTERVAL {
+        let due = LAST_POLL.with(|l| l.get().is_none_or(|t| t.elapsed() >= POLL_INTERVAL));
+        if !due {
             return Ok(());
         }
-        self.last = Instant::now();
         if poll() {
             Err(DmpError::Interrupted)
         } else {
@@ -120,15 +122,26 @@ mod tests {
 
     #[test]
     fn ticker_stops_once_polled_true() {
+        let overdue = || {
+            LAST_POLL.with(|l| l.set(Some(Instant::now() - POLL_INTERVAL * 2)));
+        };
         let mut t = with_poll(Box::new(|| true), || {
             let mut t = Ticker::new();
-            t.last -= POLL_INTERVAL * 2;
+            assert_eq!(
+                t.tick(TICK_EVERY),
+                Ok(()),
+                "not before POLL_INTERVAL has passed"
+            );
+            overdue();
             assert_eq!(t.tick(1), Ok(()), "only every TICK_EVERY iterations");
             assert_eq!(t.tick(TICK_EVERY), Err(DmpError::Interrupted));
+            // a new ticker of the same call does not restart the interval
+            overdue();
+            assert_eq!(Ticker::new().tick(0), Err(DmpError::Interrupted));
             t
         });
         // outside the scope the poll function is gone
-        t.last -= POLL_INTERVAL * 2;
+        overdue();
         assert_eq!(t.tick(0), Ok(()));
     }
 }

@@ -193,8 +193,11 @@ impl OrientationDmp {
                 ),
             });
         }
+        // the preparation is three passes over the samples: check for an interruption in each
+        let mut ticker = Ticker::new();
         let mut qs = memory::with_capacity(q.len())?;
         for (k, a) in q.iter().enumerate() {
+            ticker.tick(k)?;
             qs.push(
                 Quat::checked_unit(*a, "q").map_err(|e| DmpError::InvalidInput {
                     name: "q",
@@ -203,7 +206,7 @@ impl OrientationDmp {
             );
         }
         make_sign_continuous(&mut qs);
-        let e = demo_error_branch(&qs);
+        let e = demo_error_branch(&qs, |k| ticker.tick(k))?;
         let e0 = e[0];
         let frame = DemoFrame {
             goal: Vector3::zeros(),

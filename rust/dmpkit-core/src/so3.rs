@@ -293,16 +293,21 @@ pub fn make_sign_continuous(q: &mut [Quat]) {
 /// The demonstration's error curve `e_k = 2 log(Q_g,d ⊗ Q̄_k)` on the continuous branch that is
 /// zero at the end (math.md §6). Built backwards: with the principal `r = θu`, `e_k = (θ + 2πm)u`,
 /// the lift nearest `e_{k+1}` (ARCHITECTURE.md). Expects sign-continuous unit quaternions.
-pub fn demo_error_branch(q: &[Quat]) -> Vec<Vector3<f64>> {
+/// `tick(k)` is called at every sample (an interruption check: its error ends the walk).
+pub fn demo_error_branch(
+    q: &[Quat],
+    mut tick: impl FnMut(usize) -> Result<()>,
+) -> Result<Vec<Vector3<f64>>> {
     let n = q.len();
     let mut e = vec![Vector3::zeros(); n];
     if n == 0 {
-        return e;
+        return Ok(e);
     }
     let qg = q[n - 1];
     e[n - 1] = quat_log(qg * q[n - 1].conj()) * 2.0;
     let two_pi = 2.0 * std::f64::consts::PI;
     for k in (0..n - 1).rev() {
+        tick(k)?;
         let r = quat_log(qg * q[k].conj()) * 2.0;
         let theta = r.norm();
         e[k] = if theta > 0.0 {
@@ -313,7 +318,7 @@ pub fn demo_error_branch(q: &[Quat]) -> Vec<Vector3<f64>> {
             r
         };
     }
-    e
+    Ok(e)
 }
 
 #[cfg(test)]
@@ -380,7 +385,7 @@ mod tests {
             })
             .collect();
         make_sign_continuous(&mut q);
-        let e = demo_error_branch(&q);
+        let e = demo_error_branch(&q, |_| Ok(())).unwrap();
         assert!((e[0].norm() - 1.5 * std::f64::consts::PI).abs() < 1e-12);
         assert_eq!(e[n - 1], Vector3::zeros());
     }

@@ -120,22 +120,23 @@ where
     let dv = y.nrows();
     let samples = || y.as_slice().chunks_exact(dv);
     let y0 = &y.as_slice()[..dv];
-    // max_k |y_k − y_0|: the plain sum of squares, and the overflow-safe scaled norm only if
-    // that sum left the normal range
+    // max_k |y_k − y_0|: the largest plain sum of squares, and the overflow-safe scaled norm
+    // for the samples whose sum left the normal range
     let mut offset = vec![0.0; dv];
-    let extent = samples()
-        .map(|p| {
-            for ((o, a), b) in offset.iter_mut().zip(p).zip(y0) {
-                *o = a - b;
-            }
-            let sq: f64 = offset.iter().map(|c| c * c).sum();
-            if sq.is_finite() && sq >= f64::MIN_POSITIVE {
-                sq.sqrt()
-            } else {
-                scaled_norm(&offset)
-            }
-        })
-        .fold(0.0, f64::max);
+    let (mut largest_sq, mut scaled) = (0.0f64, 0.0f64);
+    for (k, p) in samples().enumerate() {
+        ticker.tick(k)?;
+        for ((o, a), b) in offset.iter_mut().zip(p).zip(y0) {
+            *o = a - b;
+        }
+        let sq: f64 = offset.iter().map(|c| c * c).sum();
+        if sq.is_finite() && sq >= f64::MIN_POSITIVE {
+            largest_sq = largest_sq.max(sq);
+        } else {
+            scaled = scaled.max(scaled_norm(&offset));
+        }
+    }
+    let extent = largest_sq.sqrt().max(scaled);
     let warnings = cfg
         .formulation
         .check_encodable(&frame.map, extent, frame.what)?;
