@@ -1,12 +1,13 @@
-//! `exp` over a slice, written so that the compiler vectorises it: training evaluates about
-//! fifty thousand kernel activations per fit, and the scalar library `exp` was a quarter of
-//! the fit's instructions.
+//! `exp` over a slice, written so that the compiler vectorises it: training evaluates tens of
+//! thousands of kernel activations per fit, and the scalar library `exp` was a quarter of the
+//! fit's instructions. On x86-64 processors with AVX2 and FMA the loop is compiled a second time
+//! for them and chosen at run time; elsewhere it runs at the baseline instruction set.
 //!
 //! The usual reduction `x = n ln 2 + r`, `|r| ≤ ln 2 / 2` (Cody–Waite, `ln 2` split in two parts
 //! so that `r` is exact to a few ulp), the Taylor series of `e^r` to degree 13 (truncation
-//! below `2e-18` relative), and `2^n` assembled from its exponent bits. The error is within
-//! two ulp of the exact value (tested against the library `exp`); arguments below −700, where
-//! `2^n` would leave the normal range, take the library `exp`.
+//! below `2e-18` relative), and `2^n` assembled from its exponent bits. Results are within two
+//! ulp of the library `exp` (tested on both paths); arguments below −700, where `2^n` would
+//! leave the normal range, take the library `exp`.
 
 /// `1/ln 2`.
 const LOG2E: f64 = std::f64::consts::LOG2_E;
