@@ -644,8 +644,11 @@ def test_a_batch_must_have_rows_of_the_fitted_length(backend):
         m.rollout_batch(np.zeros((2, 3)), np.ones((2, 2)))
     with pytest.raises(dmpkit.DMPError, match=r"goals: expected shape \(\w+, 2\), got \(2, 3\)"):
         m.rollout_batch(np.zeros((2, 2)), np.ones((2, 3)))
-    with pytest.raises(dmpkit.DMPError, match=r"starts: expected shape \(\w+, 2\), got \(2,\)"):
+    # one start and one goal for all items need a weight batch to say how many items there are
+    with pytest.raises(dmpkit.DMPError, match=r"starts, goals: a batch needs \(B, \.\.\.\) arrays"):
         m.rollout_batch(np.zeros(2), np.ones(2))
+    with pytest.raises(dmpkit.DMPError, match=r"starts: expected shape \(2,\), got \(3,\)"):
+        m.rollout_batch(np.zeros(3), np.ones((2, 2)))
     with pytest.raises(dmpkit.DMPError, match=r"goals: 3 goals for 2 starts"):
         m.rollout_batch(np.zeros((2, 2)), np.ones((3, 2)))
 

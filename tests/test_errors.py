@@ -670,7 +670,7 @@ case(
 )
 case(
     "batch-single-vector",
-    r"^starts: expected shape \(T, 3\), got \(3,\)",
+    r"^starts, goals: a batch needs \(B, \.\.\.\) arrays with one row per item, or weights",
     lambda b: fp(b).rollout_batch(Y0, G),
 )
 

@@ -141,7 +141,9 @@ class PositionEngine:
         rotation: _Rotation,
         integrator: str,
         initial_velocity: str,
+        weights: _F | None = None,
     ) -> tuple[_F, _F, _F, _F, _F]: ...
+    def with_weights(self, weights: _F) -> PositionEngine: ...
     def start(
         self,
         start: _F,
@@ -239,7 +241,9 @@ class DMPEngine:
         rotation: _Rotation,
         integrator: str,
         initial_velocity: str,
+        weights: _F | None = None,
     ) -> tuple[_F, _F, _F, _F, _F]: ...
+    def with_weights(self, weights: _F) -> DMPEngine: ...
     def start(
         self,
         start: _F,
@@ -332,7 +336,9 @@ class OrientationEngine:
         integrator: str,
         initial_velocity: str,
         branch: str,
+        weights: _F | None = None,
     ) -> tuple[_F, _F, _F, _F, _F, _F]: ...
+    def with_weights(self, weights: _F) -> OrientationEngine: ...
     def start(
         self,
         q_start: _F,
@@ -453,6 +459,9 @@ class CartesianEngine:
     def position(self) -> PositionEngine: ...
     @property
     def orientation(self) -> OrientationEngine: ...
+    def with_weights(
+        self, position: _F | None = None, orientation: _F | None = None
+    ) -> CartesianEngine: ...
     def rollout(
         self,
         start: _F,

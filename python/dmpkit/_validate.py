@@ -387,6 +387,59 @@ def as_quats(x: Any, name: str, n: int | None = None) -> np.ndarray:
     return a
 
 
+def as_weights(x: Any, name: str, shape: tuple[int, ...]) -> np.ndarray:
+    """Kernel weights of exactly ``shape``: ``(N, D)`` for one set, ``(B, N, D)`` with
+    ``B = -1`` (any) for a batch; finite, C-contiguous float64. (The engines refuse a coordinate
+    whose weights sum beyond the floating-point range.)"""
+    a = _array(x, name)
+    want = tuple(shape)
+    if a.ndim != len(want) or any(w not in (-1, n) for w, n in zip(want, a.shape)):
+        shown = ", ".join("B" if w == -1 else str(w) for w in want)
+        raise DMPError(
+            f"{name}: expected shape ({shown}) (n_kernels x dimensions, as the model's weights"
+            f"{' per item' if len(want) == 3 else ''}), got {a.shape}"
+        )
+    _finite(a, name)
+    return np.ascontiguousarray(a)
+
+
+def batch_items(
+    starts: Any,
+    goals: Any,
+    names: tuple[str, str],
+    convert_one: Any,
+    convert_rows: Any,
+    items: int | None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Starts and goals of a batch as ``(B, ·)`` arrays. Either may be a single point, shared
+    by every item (broadcast); ``items`` is B when a weight batch fixes it."""
+    arrays = []
+    for x, name in zip((starts, goals), names):
+        a = _array(x, name)
+        arrays.append((convert_one(a, name) if a.ndim == 1 else convert_rows(a, name), name))
+    rows = [a.shape[0] for a, _ in arrays if a.ndim == 2]
+    if len(rows) == 2 and rows[0] != rows[1]:
+        raise DMPError(f"{names[1]}: {rows[1]} goals for {rows[0]} starts; give one goal per start")
+    if items is not None and rows and rows[0] != items:
+        what = names[0] if arrays[0][0].ndim == 2 else names[1]
+        raise DMPError(
+            f"weights: {items} weight sets for {rows[0]} rows of {what}; give one weight set "
+            "per item, or one start and one goal for all"
+        )
+    b = items if items is not None else (rows[0] if rows else None)
+    if b is None:
+        raise DMPError(
+            f"{names[0]}, {names[1]}: a batch needs (B, ...) arrays with one row per item, or "
+            "weights of shape (B, N, D) for one start and goal; for a single rollout call "
+            "rollout()"
+        )
+    out = tuple(
+        np.ascontiguousarray(np.broadcast_to(a, (b,) + a.shape)) if a.ndim == 1 else a
+        for a, _ in arrays
+    )
+    return out[0], out[1]
+
+
 def _real(v: Any, name: str) -> float:
     if isinstance(v, bool) or not isinstance(v, numbers.Real):
         raise DMPError(f"{name}: expected a real number, got {type(v).__name__} {show(v)}")

@@ -161,6 +161,27 @@ class _DMPBase:
         :func:`dmpkit.loads` reads); both backends write the same text."""
         return str(self._engine.to_json())
 
+    def _with_engine(self, engine: Any) -> Any:
+        """A model like this one (class, parameters, backend, the attributes you set) around
+        ``engine``."""
+        model = object.__new__(type(self))
+        model.__dict__.update(self.__dict__)
+        model._params = dict(self._params)
+        model._engine = engine
+        return model
+
+    @property
+    def _n_kernels(self) -> int:
+        n = self._params["n_kernels"]
+        assert isinstance(n, int)
+        return n
+
+    def _require_fit(self) -> None:
+        if not self.fitted:
+            raise DMPError(
+                f"the {type(self).__name__} is not fitted: call fit(...) with a demonstration first"
+            )
+
     @classmethod
     def _from_engine(cls, params: dict[str, Any], backend: str, engine: Any) -> Any:
         """A model of this class around an engine read from a document (:func:`dmpkit.loads`)."""
@@ -415,16 +436,21 @@ class DMP(_DMPBase):
         integrator: str = "euler",
         duration: float | None = None,
         initial_velocity: str = "zero",
+        weights: Any = None,
     ) -> Trajectory:
         """Many executions at once: the Rust backend runs them on all cores with the GIL
         released.
 
         Parameters
         ----------
-        starts, goals : array_like, shape (B, D)
-            One start and one goal per item (B may be 0).
+        starts, goals : array_like, shape (B, D) or (D,)
+            One start and one goal per item (B may be 0); a single point (D,) is shared by
+            every item.
         dt, tau, rotation, integrator, duration, initial_velocity
             As for :meth:`rollout`, shared by every item.
+        weights : array_like, shape (B, N, D), optional
+            One set of kernel weights per item (policy search over the weights): item ``b``
+            is exactly ``self.with_weights(weights[b]).rollout(starts[b], goals[b], ...)``.
 
         Returns
         -------
@@ -433,15 +459,38 @@ class DMP(_DMPBase):
         """
         d = self._dims()
         dt_, tau_, dur, integ, iv = self._exec(dt, tau, duration, integrator, initial_velocity)
-        s = v.as_rows(starts, "starts", d)
-        g = v.as_rows(goals, "goals", d)
-        if g.shape[0] != s.shape[0]:
-            raise DMPError(
-                f"goals: {g.shape[0]} goals for {s.shape[0]} starts; give one goal per start"
-            )
+        w = None
+        if weights is not None:
+            w = v.as_weights(weights, "weights", (-1, self._n_kernels, d))
+        s, g = v.batch_items(
+            starts,
+            goals,
+            ("starts", "goals"),
+            lambda a, name: v.as_vector(a, name, d),
+            lambda a, name: v.as_rows(a, name, d),
+            None if w is None else w.shape[0],
+        )
         rot = rotation_arg(rotation, dims=d)
-        out = self._engine.rollout_batch(s, g, dt_, tau_, dur, rot, integ, iv)
+        out = self._engine.rollout_batch(s, g, dt_, tau_, dur, rot, integ, iv, w)
         return self._trajectory(*out)
+
+    def with_weights(self, weights: Any) -> Any:
+        """A copy of this model with other kernel weights: the same demonstration, kernels,
+        gains and backend (what policy search varies).
+
+        Parameters
+        ----------
+        weights : array_like, shape (N, D)
+            As :attr:`weights` (one row per kernel).
+
+        Returns
+        -------
+        DMP
+            A model of this class; this one is unchanged.
+        """
+        self._require_fit()
+        w = v.as_weights(weights, "weights", (self._n_kernels, self._dims()))
+        return self._with_engine(self._engine.with_weights(w))
 
     def start(
         self,
@@ -637,12 +686,16 @@ class OrientationDMP(_DMPBase):
         duration: float | None = None,
         initial_velocity: str = "zero",
         branch: str = "demo",
+        weights: Any = None,
     ) -> OrientationTrajectory:
         """Many executions at once (all cores, GIL released in the Rust backend).
 
         Parameters
         ----------
-        q_starts, q_goals : array_like, shape (B, 4)
+        q_starts, q_goals : array_like, shape (B, 4) or (4,)
+            ``w, x, y, z``; a single quaternion (4,) is shared by every item.
+        weights : array_like, shape (B, N, 3), optional
+            One set of kernel weights per item, as in :meth:`DMP.rollout_batch`.
 
         Returns
         -------
@@ -650,12 +703,17 @@ class OrientationDMP(_DMPBase):
             Arrays with a leading batch axis B; ``t`` and ``phase`` shared.
         """
         dt_, tau_, dur, integ, iv = self._exec(dt, tau, duration, integrator, initial_velocity)
-        a = v.as_quats(q_starts, "q_starts")
-        b = v.as_quats(q_goals, "q_goals")
-        if b.shape[0] != a.shape[0]:
-            raise DMPError(
-                f"q_goals: {b.shape[0]} goals for {a.shape[0]} starts; give one goal per start"
-            )
+        w = None
+        if weights is not None:
+            w = v.as_weights(weights, "weights", (-1, self._n_kernels, 3))
+        a, b = v.batch_items(
+            q_starts,
+            q_goals,
+            ("q_starts", "q_goals"),
+            v.as_quat,
+            v.as_quats,
+            None if w is None else w.shape[0],
+        )
         out = self._engine.rollout_batch(
             a,
             b,
@@ -666,8 +724,16 @@ class OrientationDMP(_DMPBase):
             integ,
             iv,
             v.option(branch, "branch", BRANCHES),
+            w,
         )
         return OrientationTrajectory(*out)
+
+    def with_weights(self, weights: Any) -> OrientationDMP:
+        """A copy of this model with other kernel weights ``(N, 3)`` (see
+        :meth:`DMP.with_weights`)."""
+        self._require_fit()
+        w = v.as_weights(weights, "weights", (self._n_kernels, 3))
+        return self._with_engine(self._engine.with_weights(w))  # type: ignore[no-any-return]
 
     def start(
         self,
@@ -725,6 +791,20 @@ class CartesianDMP(_DMPBase):
     def orientation_weights(self) -> np.ndarray:
         """The orientation part's weights, shape (N, 3) (``weights`` are the position's)."""
         return np.asarray(self._engine.orientation.weights)
+
+    def with_weights(self, position: Any = None, orientation: Any = None) -> CartesianDMP:
+        """A copy of this model with other kernel weights for either part.
+
+        Parameters
+        ----------
+        position, orientation : array_like, shape (N, 3), optional
+            As :attr:`weights` and :attr:`orientation_weights`; ``None`` keeps the part's own.
+        """
+        self._require_fit()
+        n = self._n_kernels
+        p = None if position is None else v.as_weights(position, "position", (n, 3))
+        o = None if orientation is None else v.as_weights(orientation, "orientation", (n, 3))
+        return self._with_engine(self._engine.with_weights(p, o))  # type: ignore[no-any-return]
 
     def fit(
         self,

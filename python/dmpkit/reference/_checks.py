@@ -104,6 +104,33 @@ def as_array(name: str, value, shape: tuple) -> np.ndarray:
     return a
 
 
+def weight_set(name: str, value, shape: tuple) -> np.ndarray:
+    """Weights of shape ``shape`` (``(N, D)``, or ``(B, N, D)`` for a batch): finite, and no
+    coordinate's absolute weights summing beyond the floating-point range (the rule of a fit and
+    of the model file: ``F(x)`` is a convex combination of the weights times ``x <= 1``)."""
+    a = np.array(as_float_array(value, name))
+    if a.shape != tuple(shape):
+        raise DMPError(f"{name} must have shape {tuple(shape)}, got {a.shape}")
+    items = a.reshape((-1,) + a.shape[-2:])
+    for i, w in enumerate(items):
+        where = f"item {i}: " if a.ndim == 3 else ""
+        bad = np.argwhere(~np.isfinite(w))
+        if bad.size:
+            k, j = (int(v) for v in bad[0])
+            raise DMPError(
+                f"{name}: {where}kernel {k}, coordinate {j} is {w[k, j]!r}: weights must be finite"
+            )
+        with np.errstate(over="ignore"):
+            sums = np.abs(w).sum(axis=0)
+        if not np.all(np.isfinite(sums)):
+            j = int(np.argmax(~np.isfinite(sums)))
+            raise DMPError(
+                f"{name}: {where}the absolute weights of coordinate {j} sum beyond the "
+                "floating-point range, so the forcing term could overflow"
+            )
+    return a
+
+
 def as_quaternion(name: str, value) -> np.ndarray:
     """A finite (4,) quaternion ``w, x, y, z`` with norm >= QUAT_MIN_NORM, normalised (math.md
     §1)."""

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import copy
 import math
 import numbers
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -57,6 +59,27 @@ class EngineBase:
         self._ridge = _checks.positive("ridge", ridge, allow_zero=True)
         self._kernel_width = _checks.positive("kernel_width", kernel_width)
         self._fit = None
+
+    def with_weights(self, weights):
+        """A copy with other weights ``(N, D)``: the same demonstration, basis and gains."""
+        fit = self._fitted()
+        w = _checks.weight_set("weights", weights, fit.weights.shape)
+        other = copy.copy(self)
+        other._fit = SimpleNamespace(**{**vars(fit), "weights": readonly(w)})
+        return other
+
+    def _weight_copies(self, weights, items: int) -> list:
+        """``items`` engines, one per weight set of ``weights (B, N, D)`` (``None``: this one)."""
+        if weights is None:
+            return [self] * items
+        shape = self._fitted().weights.shape
+        w = _checks.weight_set("weights", weights, (items,) + shape)
+        copies = []
+        for wi in w:
+            other = copy.copy(self)
+            other._fit = SimpleNamespace(**{**vars(self._fit), "weights": readonly(wi)})
+            copies.append(other)
+        return copies
 
     # -- parameters ---------------------------------------------------------------------------
     @property

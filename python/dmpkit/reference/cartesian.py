@@ -5,6 +5,8 @@ This is the readable statement of docs/math.md and the oracle for the tests.
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 
 from dmpkit._errors import DMPError
@@ -86,6 +88,17 @@ class CartesianEngine:
     def _check_fitted(self) -> None:
         if not self.fitted:
             raise DMPError("CartesianEngine is not fitted yet: call fit(t, y, q) first")
+
+    def with_weights(self, position=None, orientation=None):
+        """A copy with other weights for either part (``(N, 3)`` each; ``None`` keeps the
+        part's own)."""
+        self._check_fitted()
+        other = copy.copy(self)
+        if position is not None:
+            other._position = self._position.with_weights(position)
+        if orientation is not None:
+            other._orientation = self._orientation.with_weights(orientation)
+        return other
 
     @property
     def position(self) -> PositionEngine:

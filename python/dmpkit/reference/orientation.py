@@ -243,13 +243,16 @@ class OrientationEngine(EngineBase):
         integrator="rk4",
         initial_velocity="zero",
         branch="demo",
+        weights=None,
     ):
-        """:meth:`rollout` for each of ``q_starts (B, 4)``, ``q_goals (B, 4)``, stacked.
+        """:meth:`rollout` for each of ``q_starts (B, 4)``, ``q_goals (B, 4)``, stacked; item
+        ``b`` with the weights ``weights[b]`` when ``weights (B, N, 3)`` is given.
 
         Returns ``(t, quat (B, K+1, 4), omega (B, K+1, 3), omega_dot, phase (K+1,), error)``.
         """
         q_starts = _checks.as_array("q_starts", q_starts, (-1, 4))
         q_goals = _checks.as_array("q_goals", q_goals, (q_starts.shape[0], 4))
+        engines = self._weight_copies(weights, q_starts.shape[0])
         fit = self._fitted()
         dt = check_dt(dt)
         tau_v = check_tau(tau, fit.tau_demo)
@@ -264,7 +267,7 @@ class OrientationEngine(EngineBase):
         omega_dot = np.empty_like(omega)
         error = np.empty_like(omega)
         for b in range(nb):
-            t, quat[b], omega[b], omega_dot[b], ph, error[b] = self.rollout(
+            t, quat[b], omega[b], omega_dot[b], ph, error[b] = engines[b].rollout(
                 q_starts[b],
                 q_goals[b],
                 dt,

@@ -238,14 +238,17 @@ class PositionEngine(EngineBase):
         rotation=None,
         integrator="rk4",
         initial_velocity="zero",
+        weights=None,
     ):
-        """:meth:`rollout` for each of ``starts (B, D)``, ``goals (B, D)``, stacked.
+        """:meth:`rollout` for each of ``starts (B, D)``, ``goals (B, D)``, stacked; item ``b``
+        with the weights ``weights[b]`` when ``weights (B, N, D)`` is given.
 
         Returns ``(t (K+1,), pos (B, K+1, D), vel, acc, phase (K+1,))``.
         """
         starts = self._points("starts", starts, -1)
         goals = self._points("goals", goals, starts.shape[0])
         d = starts.shape[1]
+        engines = self._weight_copies(weights, starts.shape[0])
         fit = self._fitted()
         dt = check_dt(dt)
         tau_v = check_tau(tau, fit.tau_demo)
@@ -258,7 +261,7 @@ class PositionEngine(EngineBase):
         vel = np.empty_like(pos)
         acc = np.empty_like(pos)
         for b in range(starts.shape[0]):
-            t, pos[b], vel[b], acc[b], ph = self.rollout(
+            t, pos[b], vel[b], acc[b], ph = engines[b].rollout(
                 starts[b], goals[b], dt, tau, duration, rotation, integrator, initial_velocity
             )
         return t, pos, vel, acc, ph

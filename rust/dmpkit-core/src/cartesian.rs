@@ -71,6 +71,30 @@ impl CartesianDmp {
         Ok(warnings)
     }
 
+    /// A copy with other weights for either part (`(N, 3)` row-major each; `None` keeps the
+    /// part's own).
+    ///
+    /// # Errors
+    /// Those of [`PositionDmp::with_weights`](crate::Dmp::with_weights) and
+    /// [`OrientationDmp::with_weights`].
+    pub fn with_weights(
+        &self,
+        position: Option<&[f64]>,
+        orientation: Option<&[f64]>,
+    ) -> Result<Self> {
+        self.check_fitted()?;
+        Ok(CartesianDmp {
+            position: match position {
+                Some(w) => self.position.with_weights(w)?,
+                None => self.position.clone(),
+            },
+            orientation: match orientation {
+                Some(w) => self.orientation.with_weights(w)?,
+                None => self.orientation.clone(),
+            },
+        })
+    }
+
     fn check_fitted(&self) -> Result<()> {
         if self.position.fitted().is_none() || self.orientation.fitted().is_none() {
             return Err(DmpError::NotFitted {

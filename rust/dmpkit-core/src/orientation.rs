@@ -304,7 +304,72 @@ impl OrientationDmp {
         duration: Option<f64>,
         opts: &ExecOptions,
     ) -> Result<OrientationTrajectory> {
+        self.batch(q0s, qgs, None, dt, duration, opts)
+    }
+
+    /// [`OrientationDmp::rollout_batch`] with one set of weights per item: `weights` holds
+    /// `B·N·3` values, `(B, N, 3)` row-major; item `i` is the rollout of
+    /// `self.with_weights(weights[i])`, bit for bit.
+    ///
+    /// # Errors
+    /// As [`OrientationDmp::rollout_batch`], and those of [`OrientationDmp::with_weights`]
+    /// naming the item.
+    pub fn rollout_batch_weights(
+        &self,
+        q0s: &[[f64; 4]],
+        qgs: &[[f64; 4]],
+        weights: &[f64],
+        dt: f64,
+        duration: Option<f64>,
+        opts: &ExecOptions,
+    ) -> Result<OrientationTrajectory> {
+        self.batch(q0s, qgs, Some(weights), dt, duration, opts)
+    }
+
+    /// A copy with other weights (`N·3` values, `(N, 3)` row-major): the same demonstration,
+    /// basis and gains.
+    ///
+    /// # Errors
+    /// `NotFitted`; `InvalidInput` for the wrong number of values, a non-finite one or a
+    /// coordinate whose weights sum beyond the floating-point range.
+    pub fn with_weights(&self, weights: &[f64]) -> Result<Self> {
         let fit = self.require_fit()?;
+        Ok(OrientationDmp {
+            config: self.config,
+            fit: Some(Arc::new(OrientationFit {
+                sys: Arc::new(fit.sys.with_weights(weights, "weights")?),
+                ..**fit
+            })),
+        })
+    }
+
+    fn batch(
+        &self,
+        q0s: &[[f64; 4]],
+        qgs: &[[f64; 4]],
+        weights: Option<&[f64]>,
+        dt: f64,
+        duration: Option<f64>,
+        opts: &ExecOptions,
+    ) -> Result<OrientationTrajectory> {
+        let fit = self.require_fit()?;
+        let per_item = fit.sys.weights.len();
+        if let Some(w) = weights {
+            if w.len() != q0s.len() * per_item {
+                return Err(DmpError::InvalidInput {
+                    name: "weights",
+                    reason: format!(
+                        "{} values for {} items; give one ({}, 3) set of weights per item, \
+                         shape ({}, {}, 3)",
+                        w.len(),
+                        q0s.len(),
+                        per_item / 3,
+                        q0s.len(),
+                        per_item / 3
+                    ),
+                });
+            }
+        }
         if q0s.len() != qgs.len() {
             return Err(DmpError::InvalidInput {
                 name: "q_goals",
@@ -318,10 +383,34 @@ impl OrientationDmp {
         let (tau, steps) = grid(&fit.sys, dt, duration, opts)?;
         let n = steps + 1;
         check_output_memory(q0s.len(), n, ORI_VALUES, 2)?;
+        if weights.is_some() {
+            // each item's system: its weights, and a copy of the basis and initial velocity
+            let per_system = (per_item + 2 * fit.sys.basis.len() + 3) as u128;
+            memory::check(
+                memory::f64_bytes(per_system * q0s.len() as u128),
+                || format!("the systems of a batch of {} weight sets", q0s.len()),
+                "run the batch in chunks",
+            )?;
+        }
         let mut items: Vec<(Quat, Execution<U3>)> = memory::with_capacity(q0s.len())?;
         for (i, (a, b)) in q0s.iter().zip(qgs).enumerate() {
+            let own;
+            let dmp = match weights {
+                Some(w) => {
+                    let wi = &w[i * per_item..(i + 1) * per_item];
+                    own = self.with_weights(wi).map_err(|e| match e {
+                        DmpError::InvalidInput { reason, .. } => DmpError::InvalidInput {
+                            name: "weights",
+                            reason: format!("item {i}: {reason}"),
+                        },
+                        e => e,
+                    })?;
+                    &own
+                }
+                None => self,
+            };
             let (_, goal, exec) =
-                self.prepare(*a, *b, tau, opts)
+                dmp.prepare(*a, *b, tau, opts)
                     .map_err(|e| DmpError::InvalidInput {
                         name: "q_starts/q_goals",
                         reason: format!("item {i}: {e}"),

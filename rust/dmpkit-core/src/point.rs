@@ -326,6 +326,54 @@ where
         duration: Option<f64>,
         opts: &ExecOptions,
     ) -> Result<Trajectory> {
+        self.batch(starts, goals, None, dt, duration, opts)
+    }
+
+    /// [`Dmp::rollout_batch`] with one set of weights per item (policy search): `weights` holds
+    /// `B·N·D` values, `(B, N, D)` row-major. Item `i` is the rollout of
+    /// `self.with_weights(weights[i])` from `starts[i]` to `goals[i]`, bit for bit.
+    ///
+    /// # Errors
+    /// As [`Dmp::rollout_batch`], and those of [`Dmp::with_weights`] naming the item.
+    pub fn rollout_batch_weights(
+        &self,
+        starts: &[f64],
+        goals: &[f64],
+        weights: &[f64],
+        dt: f64,
+        duration: Option<f64>,
+        opts: &ExecOptions,
+    ) -> Result<Trajectory> {
+        self.batch(starts, goals, Some(weights), dt, duration, opts)
+    }
+
+    /// A copy with other weights (`N·D` values, `(N, D)` row-major, as
+    /// [`PointFit::sys`]`.weights` holds them): the same demonstration, basis and gains.
+    ///
+    /// # Errors
+    /// `NotFitted`; `InvalidInput` for the wrong number of values, a non-finite one or a
+    /// coordinate whose weights sum beyond the floating-point range.
+    pub fn with_weights(&self, weights: &[f64]) -> Result<Self> {
+        let fit = self.require_fit()?;
+        Ok(Dmp {
+            config: self.config,
+            fit: Some(Arc::new(PointFit {
+                sys: Arc::new(fit.sys.with_weights(weights, "weights")?),
+                start: fit.start.clone(),
+                goal: fit.goal.clone(),
+            })),
+        })
+    }
+
+    fn batch(
+        &self,
+        starts: &[f64],
+        goals: &[f64],
+        weights: Option<&[f64]>,
+        dt: f64,
+        duration: Option<f64>,
+        opts: &ExecOptions,
+    ) -> Result<Trajectory> {
         let fit = self.require_fit()?;
         let d = fit.dims();
         if starts.len() % d != 0 || starts.len() != goals.len() {
@@ -340,24 +388,55 @@ where
             });
         }
         let b = starts.len() / d;
+        let per_item = fit.sys.weights.len();
+        if let Some(w) = weights {
+            if w.len() != b * per_item {
+                return Err(DmpError::InvalidInput {
+                    name: "weights",
+                    reason: format!(
+                        "{} values for {b} items; give one ({}, {d}) set of weights per item, \
+                         shape ({b}, {}, {d})",
+                        w.len(),
+                        per_item / d.max(1),
+                        per_item / d.max(1)
+                    ),
+                });
+            }
+        }
         let (tau, steps) = grid(&fit.sys, dt, duration, opts)?;
         let n = steps + 1;
         check_output_memory(b, n, VALUES_PER_DIM * d, 2)?;
+        if weights.is_some() {
+            // each item's system: its weights, and a copy of the basis and initial velocity
+            let per_system = (per_item + 2 * fit.sys.basis.len() + d) as u128;
+            memory::check(
+                memory::f64_bytes(per_system * b as u128),
+                || format!("the systems of a batch of {b} weight sets"),
+                "run the batch in chunks",
+            )?;
+        }
         // Starts first, serially: a bad item is reported by index before any work starts.
         let mut items: Vec<Execution<D>> = memory::with_capacity(b)?;
         for i in 0..b {
+            let sys = match weights {
+                Some(w) => {
+                    let wi = &w[i * per_item..(i + 1) * per_item];
+                    let sys = fit.sys.with_weights(wi, "weights").map_err(|e| match e {
+                        DmpError::InvalidInput { reason, .. } => DmpError::InvalidInput {
+                            name: "weights",
+                            reason: format!("item {i}: {reason}"),
+                        },
+                        e => e,
+                    })?;
+                    Arc::new(sys)
+                }
+                None => Arc::clone(&fit.sys),
+            };
             let item = (|| {
                 let s = self.point(&starts[i * d..(i + 1) * d], "starts")?;
                 let g = self.point(&goals[i * d..(i + 1) * d], "goals")?;
                 let law = fit.law(&s, &g, &opts.rotation)?;
-                Execution::start(
-                    Arc::clone(&fit.sys),
-                    law,
-                    s,
-                    opts.initial_velocity,
-                    tau,
-                    opts.integrator,
-                )
+                Execution::start(sys, law, s, opts.initial_velocity, tau, opts.integrator)
             })()
             .map_err(|e| DmpError::InvalidInput {
                 name: "starts/goals",

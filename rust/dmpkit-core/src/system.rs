@@ -335,6 +335,55 @@ where
         self.weights.shape_generic().0
     }
 
+    /// A copy with other weights: `w` holds `N·D` values, kernel by kernel (`(N, D)` row-major,
+    /// the layout of [`Trained::weights`]). What the demonstration fixed (basis, gains, τ_d,
+    /// initial velocity, plane normal) stays; this is how policy search varies a DMP.
+    ///
+    /// # Errors
+    /// `InvalidInput` (named `name`) for the wrong number of values, a non-finite value or a
+    /// coordinate whose absolute weights sum beyond the floating-point range (the rule of a fit
+    /// and of the model file).
+    pub fn with_weights(&self, w: &[f64], name: &'static str) -> Result<Self> {
+        let (d, n) = (self.weights.nrows(), self.weights.ncols());
+        if w.len() != n * d {
+            return Err(DmpError::InvalidInput {
+                name,
+                reason: format!(
+                    "expected {} values ({n} kernels x {d} dimensions, shape ({n}, {d})), got {}",
+                    n * d,
+                    w.len()
+                ),
+            });
+        }
+        if let Some(k) = w.iter().position(|v| !v.is_finite()) {
+            return Err(DmpError::InvalidInput {
+                name,
+                reason: format!(
+                    "kernel {}, coordinate {} is {}: weights must be finite",
+                    k / d,
+                    k % d,
+                    crate::error::show(w[k])
+                ),
+            });
+        }
+        let weights = Columns::<D>::from_column_slice_generic(self.dim(), Dyn(n), w);
+        if let Some(j) = overflowing_weight_column(&weights) {
+            return Err(DmpError::InvalidInput {
+                name,
+                reason: format!(
+                    "the absolute weights of coordinate {j} sum beyond the floating-point range, \
+                     so the forcing term could overflow"
+                ),
+            });
+        }
+        Ok(Trained {
+            weights,
+            basis: self.basis.clone(),
+            initial_velocity: self.initial_velocity.clone(),
+            ..*self
+        })
+    }
+
     /// The law of math.md §3–4 for an execution (see [`Formulation::law`]).
     pub fn law(
         &self,

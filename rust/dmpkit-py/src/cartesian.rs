@@ -7,7 +7,7 @@ use pyo3::prelude::*;
 
 use crate::convert::{
     config, exec_options, out1, out2, quat4, quat4_any, quats, real, real_vector_any, rotation,
-    slice1, slice2, step_into, vec_out, RotationArg, Shared,
+    slice1, slice2, step_into, vec_out, weight_matrix, RotationArg, Shared,
 };
 use crate::errors::{bad, long_call, Res};
 use crate::orientation::OrientationEngine;
@@ -130,6 +130,34 @@ impl CartesianEngine {
         OrientationEngine {
             inner: Shared::new(self.inner.get().orientation),
         }
+    }
+
+    /// A copy with other weights for either part (`(N, 3)` each; `None` keeps the part's own).
+    #[pyo3(signature = (position=None, orientation=None))]
+    fn with_weights(
+        &self,
+        position: Option<PyReadonlyArray2<'_, f64>>,
+        orientation: Option<PyReadonlyArray2<'_, f64>>,
+    ) -> Res<Self> {
+        let model = self.inner.get();
+        let n = model
+            .position
+            .fitted()
+            .map(|f| f.sys.weights.ncols())
+            .ok_or(dmpkit_core::DmpError::NotFitted {
+                what: "Cartesian DMP",
+            })?;
+        let p = position
+            .as_ref()
+            .map(|a| weight_matrix(a, (n, 3), "position"))
+            .transpose()?;
+        let o = orientation
+            .as_ref()
+            .map(|a| weight_matrix(a, (n, 3), "orientation"))
+            .transpose()?;
+        Ok(CartesianEngine {
+            inner: Shared::new(model.with_weights(p.as_deref(), o.as_deref())?),
+        })
     }
 
     #[allow(clippy::too_many_arguments)]

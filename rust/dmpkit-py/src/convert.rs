@@ -10,7 +10,7 @@ use nalgebra::{DMatrix, Vector3};
 use numpy::ndarray::{Array1, Array2, Array3};
 use numpy::{
     AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArray3, PyArrayLike1, PyReadonlyArray1,
-    PyReadonlyArray2, PyReadwriteArray1,
+    PyReadonlyArray2, PyReadonlyArray3, PyReadwriteArray1,
 };
 use pyo3::prelude::*;
 
@@ -218,6 +218,52 @@ pub fn slice2<'a>(
         Err(_) => Cow::Owned(a.as_array().iter().copied().collect()),
     };
     Ok((values, r, c))
+}
+
+/// A 3-D float64 array (one set of weights per batch item, `(B, N, D)`) as its row-major values
+/// and `B` (copied only when it is not C-contiguous); `(N, D)` is checked against `inner`.
+pub fn slice3<'a>(
+    a: &'a PyReadonlyArray3<'_, f64>,
+    inner: (usize, usize),
+    name: &str,
+) -> PyResult<(Cow<'a, [f64]>, usize)> {
+    let (b, n, d) = a.as_array().dim();
+    if (n, d) != inner {
+        return Err(bad(
+            name,
+            format!(
+                "expected shape (B, {}, {}) (one weight set of n_kernels x dimensions per item), \
+                 got ({b}, {n}, {d})",
+                inner.0, inner.1
+            ),
+        ));
+    }
+    let values = match a.as_slice() {
+        Ok(s) => Cow::Borrowed(s),
+        Err(_) => Cow::Owned(a.as_array().iter().copied().collect()),
+    };
+    Ok((values, b))
+}
+
+/// One weight set `(N, D)` as its row-major values, its shape checked against `shape`
+/// (a transposed array of the same size would otherwise be read silently).
+pub fn weight_matrix<'a>(
+    a: &'a PyReadonlyArray2<'_, f64>,
+    shape: (usize, usize),
+    name: &str,
+) -> PyResult<Cow<'a, [f64]>> {
+    let (values, r, c) = slice2(a, None, name)?;
+    if (r, c) != shape {
+        return Err(bad(
+            name,
+            format!(
+                "expected shape ({}, {}) (n_kernels x dimensions, as the model's weights), got \
+                 ({r}, {c})",
+                shape.0, shape.1
+            ),
+        ));
+    }
+    Ok(values)
 }
 
 /// Rows of 4 values (quaternions) from a `(T, 4)` array.

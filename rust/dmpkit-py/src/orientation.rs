@@ -1,12 +1,12 @@
 //! `OrientationEngine` / `OrientationRunner`: thin newtypes over the core's orientation DMP.
 
 use dmpkit_core::{OrientationDmp, OrientationFit, OrientationRunner as CoreRunner, Trained, U3};
-use numpy::{PyArray1, PyArray2, PyArray3, PyReadonlyArray1, PyReadonlyArray2};
+use numpy::{PyArray1, PyArray2, PyArray3, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3};
 use pyo3::prelude::*;
 
 use crate::convert::{
-    config, exec_options, out1, out2, out3, quat4, quat4_any, quats, real, slice1, step_into,
-    vec_out, RotationArg, Shared,
+    config, exec_options, out1, out2, out3, quat4, quat4_any, quats, real, slice1, slice3,
+    step_into, vec_out, weight_matrix, RotationArg, Shared,
 };
 use crate::errors::{long_call, to_py, Res};
 use crate::fitted::part_getters;
@@ -147,6 +147,8 @@ impl OrientationEngine {
     }
 
     #[allow(clippy::too_many_arguments)]
+    #[pyo3(signature = (q_starts, q_goals, dt, tau, duration, rotation, integrator,
+                        initial_velocity, branch, weights=None))]
     fn rollout_batch<'py>(
         &self,
         py: Python<'py>,
@@ -159,13 +161,24 @@ impl OrientationEngine {
         integrator: &str,
         initial_velocity: &str,
         branch: &str,
+        weights: Option<PyReadonlyArray3<'py, f64>>,
     ) -> Res<BatchTraj<'py>> {
         let a = quats(&q_starts, "q_starts")?;
         let b = quats(&q_goals, "q_goals")?;
         let opts = exec_options(tau, &rotation, integrator, initial_velocity, branch)?;
+        let w = match &weights {
+            Some(arr) => {
+                let shape = self.with_sys(|s| (s.weights.ncols(), 3))?;
+                Some(slice3(arr, shape, "weights")?.0)
+            }
+            None => None,
+        };
         let inner = self.inner.get();
         let n = a.len();
-        let tr = long_call(py, || inner.rollout_batch(&a, &b, dt, duration, &opts))?;
+        let tr = long_call(py, || match &w {
+            Some(w) => inner.rollout_batch_weights(&a, &b, w, dt, duration, &opts),
+            None => inner.rollout_batch(&a, &b, dt, duration, &opts),
+        })?;
         let k = tr.t.len();
         Ok((
             out1(py, tr.t),
@@ -177,7 +190,15 @@ impl OrientationEngine {
         ))
     }
 
-    #[allow(clippy::too_many_arguments)]
+    /// A copy with other weights `(N, 3)`: the same demonstration, basis and gains.
+    fn with_weights(&self, weights: PyReadonlyArray2<'_, f64>) -> Res<Self> {
+        let n = self.with_sys(|s| s.weights.ncols())?;
+        let w = weight_matrix(&weights, (n, 3), "weights")?;
+        Ok(OrientationEngine {
+            inner: Shared::new(self.inner.with(|d| d.with_weights(&w))?),
+        })
+    }
+
     #[allow(clippy::too_many_arguments)]
     fn start(
         &self,

@@ -2,12 +2,12 @@
 //! thin newtypes over the core's point DMPs, written once for both.
 
 use dmpkit_core::{Dmp, Dyn, Model, PointFit, Runner, Trained, U3};
-use numpy::{PyArray1, PyArray2, PyArray3, PyReadonlyArray1, PyReadonlyArray2};
+use numpy::{PyArray1, PyArray2, PyArray3, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3};
 use pyo3::prelude::*;
 
 use crate::convert::{
-    config, exec_options, out1, out2, out3, real, real_vector_any, slice1, slice2, step_into,
-    vec_out, RotationArg, Shared,
+    config, exec_options, out1, out2, out3, real, real_vector_any, slice1, slice2, slice3,
+    step_into, vec_out, RotationArg, Shared,
 };
 use crate::errors::{long_call, to_py, Res};
 use crate::fitted::part_getters;
@@ -173,6 +173,8 @@ macro_rules! point_classes {
             }
 
             #[allow(clippy::too_many_arguments)]
+            #[pyo3(signature = (starts, goals, dt, tau, duration, rotation, integrator,
+                                                initial_velocity, weights=None))]
             fn rollout_batch<'py>(
                 &self,
                 py: Python<'py>,
@@ -184,13 +186,24 @@ macro_rules! point_classes {
                 rotation: RotationArg<'py>,
                 integrator: &str,
                 initial_velocity: &str,
+                weights: Option<PyReadonlyArray3<'py, f64>>,
             ) -> Res<BatchTraj<'py>> {
                 let d = self.inner.with(|m| m.dims());
                 let (s, b, _) = slice2(&starts, d, "starts")?;
                 let (g, _, _) = slice2(&goals, d, "goals")?;
                 let opts = exec_options(tau, &rotation, integrator, initial_velocity, "demo")?;
+                let w = match &weights {
+                    Some(a) => {
+                        let shape = self.with_sys(|s| (s.weights.ncols(), s.weights.nrows()))?;
+                        Some(slice3(a, shape, "weights")?.0)
+                    }
+                    None => None,
+                };
                 let inner = self.inner.get();
-                let tr = long_call(py, || inner.rollout_batch(&s, &g, dt, duration, &opts))?;
+                let tr = long_call(py, || match &w {
+                    Some(w) => inner.rollout_batch_weights(&s, &g, w, dt, duration, &opts),
+                    None => inner.rollout_batch(&s, &g, dt, duration, &opts),
+                })?;
                 let (k, d) = (tr.t.len(), tr.dims);
                 Ok((
                     out1(py, tr.t),
@@ -199,6 +212,15 @@ macro_rules! point_classes {
                     out3(py, tr.acc, b, k, d)?,
                     out1(py, tr.phase),
                 ))
+            }
+
+            /// A copy with other weights `(N, D)`: the same demonstration, basis and gains.
+            fn with_weights(&self, weights: PyReadonlyArray2<'_, f64>) -> Res<Self> {
+                let (n, d) = self.with_sys(|s| (s.weights.ncols(), s.weights.nrows()))?;
+                let w = crate::convert::weight_matrix(&weights, (n, d), "weights")?;
+                Ok($engine {
+                    inner: Shared::new(self.inner.with(|d| d.with_weights(&w))?),
+                })
             }
 
             fn start(
