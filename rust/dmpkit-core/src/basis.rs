@@ -63,6 +63,90 @@ where
     }
 }
 
+/// The activations of one walk, recorded in walk order (a restart drops what was recorded).
+struct Record<'a> {
+    entries: &'a mut Vec<(u32, f64)>,
+    start: usize,
+}
+
+impl Accumulate for Record<'_> {
+    #[inline]
+    fn reset(&mut self) {
+        self.entries.truncate(self.start);
+    }
+    #[inline]
+    fn add(&mut self, i: usize, psi: f64) {
+        self.entries.push((i as u32, psi));
+    }
+}
+
+/// The kernel activations at a sequence of phases, computed once and replayed for any weights:
+/// the items of a batch share their phases (same τ and dt), so the exponentials of the kernel
+/// walk are evaluated once per batch instead of once per item. Replaying gives the forcing
+/// values of [`Basis::forcing_into`] bit for bit (the same activations, summed in the same
+/// order).
+#[derive(Clone, Debug, Default)]
+pub struct ActivationPlan {
+    /// Evaluation `e` owns `entries[offsets[e]..offsets[e + 1]]`.
+    offsets: Vec<usize>,
+    /// `(kernel, Ψ̃_i)` in walk order.
+    entries: Vec<(u32, f64)>,
+    /// `x / Σ_i Ψ̃_i` per evaluation.
+    scale: Vec<f64>,
+}
+
+impl ActivationPlan {
+    /// Number of evaluations recorded.
+    pub fn len(&self) -> usize {
+        self.scale.len()
+    }
+
+    /// Whether nothing was recorded.
+    pub fn is_empty(&self) -> bool {
+        self.scale.is_empty()
+    }
+
+    /// `F(x)` of evaluation `e` for `weights` into `out`.
+    #[inline]
+    pub fn forcing_into<D: Dim>(&self, e: usize, weights: &Columns<D>, out: &mut Vector<D>)
+    where
+        DefaultAllocator: Alloc<D>,
+    {
+        // `out += Ψ̃_i w_i` in walk order, on the raw columns: the values of the walk's `axpy`
+        // (`Ψ̃_i w + 1·out`), without its per-call overhead on small vectors
+        fn sum<const N: usize>(entries: &[(u32, f64)], w: &[f64], o: &mut [f64]) {
+            let mut acc = [0.0; N];
+            for &(i, psi) in entries {
+                let col = &w[i as usize * N..(i as usize + 1) * N];
+                for (a, c) in acc.iter_mut().zip(col) {
+                    *a += psi * c;
+                }
+            }
+            o.copy_from_slice(&acc);
+        }
+        let entries = &self.entries[self.offsets[e]..self.offsets[e + 1]];
+        let (w, o) = (weights.as_slice(), out.as_mut_slice());
+        match o.len() {
+            1 => sum::<1>(entries, w, o),
+            2 => sum::<2>(entries, w, o),
+            3 => sum::<3>(entries, w, o),
+            4 => sum::<4>(entries, w, o),
+            6 => sum::<6>(entries, w, o),
+            7 => sum::<7>(entries, w, o),
+            d => {
+                o.fill(0.0);
+                for &(i, psi) in entries {
+                    let col = &w[i as usize * d..(i as usize + 1) * d];
+                    for (a, c) in o.iter_mut().zip(col) {
+                        *a += psi * c;
+                    }
+                }
+            }
+        }
+        *out *= self.scale[e];
+    }
+}
+
 /// `−ln(KERNEL_NEGLIGIBLE)`: a kernel whose exponent exceeds the smallest one by more than this
 /// has `Ψ̃_i < 1e-16` and may be skipped (math.md §2).
 fn negligible_exponent() -> f64 {
@@ -302,6 +386,38 @@ impl Basis {
         let s = x / self.walk(x, hint, &mut acc);
         *acc.a *= s;
         *acc.b *= s;
+    }
+
+    /// Records the activations at `phases`, evaluated in order with one walking hint as a
+    /// sequence of [`Basis::forcing_into`] calls starting from `hint` would (see
+    /// [`ActivationPlan`]). `kernels_per_phase` sizes the buffers (a guess; they grow).
+    ///
+    /// # Errors
+    /// `TooLarge` / `OutOfMemory` when the buffers do not fit the memory limit.
+    pub fn plan(
+        &self,
+        phases: impl ExactSizeIterator<Item = f64>,
+        mut hint: usize,
+    ) -> crate::error::Result<ActivationPlan> {
+        let n = phases.len();
+        let per_phase = self.len().min(64);
+        let mut plan = ActivationPlan {
+            offsets: crate::memory::with_capacity(n + 1)?,
+            entries: crate::memory::with_capacity(n.saturating_mul(per_phase))?,
+            scale: crate::memory::with_capacity(n)?,
+        };
+        plan.offsets.push(0);
+        for x in phases {
+            let start = plan.entries.len();
+            let mut rec = Record {
+                entries: &mut plan.entries,
+                start,
+            };
+            let den = self.walk(x, &mut hint, &mut rec);
+            plan.scale.push(x / den);
+            plan.offsets.push(plan.entries.len());
+        }
+        Ok(plan)
     }
 
     /// [`Basis::forcing_into`] without history.

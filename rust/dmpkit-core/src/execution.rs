@@ -13,7 +13,7 @@ use crate::formulation::Law;
 use crate::linalg::{Alloc, DefaultAllocator, Vector};
 use crate::options::{ExecOptions, InitialVelocity, Integrator};
 use crate::stability::{check_stable, check_step};
-use crate::system::{overflow_at_goal, Scratch, State, Trained};
+use crate::system::{overflow_at_goal, Scratch, State, StepPlan, Trained};
 
 /// A system being executed: its law (fixed at the start, math.md §7), its state and the work space
 /// of a step. `step` does not allocate.
@@ -92,21 +92,6 @@ where
         Ok(())
     }
 
-    /// Advances without the runner's checks: a rollout checks its step size once and its
-    /// outputs at the end.
-    #[inline]
-    pub(crate) fn step_unchecked(&mut self, dt: f64) {
-        let Execution {
-            sys,
-            law,
-            state,
-            scratch,
-            ..
-        } = self;
-        sys.step(law, self.integrator, state, scratch, dt, self.tau);
-        self.time += dt;
-    }
-
     /// Replaces the law (a goal change) and, optionally, the state's `(y, z)`; the cached
     /// right-hand side is recomputed. Refused, with nothing changed, when the new state would not
     /// be finite.
@@ -138,11 +123,50 @@ where
         mut check: impl FnMut(usize) -> Result<()>,
         mut sink: impl FnMut(usize, &State<D>),
     ) -> Result<()> {
+        let factors = self.sys.decay_factors(dt, self.tau);
         for k in 0..=steps {
             sink(k, &self.state);
             if k < steps {
                 check(k)?;
-                self.step_unchecked(dt);
+                let Execution {
+                    sys,
+                    law,
+                    state,
+                    scratch,
+                    ..
+                } = self;
+                sys.step_decaying(law, self.integrator, state, scratch, dt, self.tau, factors);
+                self.time += dt;
+            }
+        }
+        Ok(())
+    }
+
+    /// [`Execution::run`] with the phases and kernel activations of `plan` (built by
+    /// [`Trained::step_plan`](crate::system::Trained::step_plan) for this τ, `dt` and
+    /// integrator from the start state): the same samples bit for bit.
+    pub(crate) fn run_planned(
+        &mut self,
+        steps: usize,
+        dt: f64,
+        plan: &StepPlan,
+        mut check: impl FnMut(usize) -> Result<()>,
+        mut sink: impl FnMut(usize, &State<D>),
+    ) -> Result<()> {
+        let h = dt / self.tau;
+        for k in 0..=steps {
+            sink(k, &self.state);
+            if k < steps {
+                check(k)?;
+                let Execution {
+                    sys,
+                    law,
+                    state,
+                    scratch,
+                    ..
+                } = self;
+                sys.step_planned(law, self.integrator, state, scratch, plan, k, h);
+                self.time += dt;
             }
         }
         Ok(())
@@ -185,6 +209,32 @@ pub(crate) fn write_point<D: Dim>(
         vel[i + j] = s.z[j] / tau;
         acc[i + j] = s.r[j] * inv_tau2;
     }
+}
+
+/// The largest shared activation plan a batch builds (bytes; [`StepPlan::bytes`]): beyond it
+/// (very long rollouts) each item walks the kernels itself.
+const PLAN_MAX_BYTES: u128 = 64 << 20;
+
+/// The activation plan a batch of `items` executions from the start shares, when it pays:
+/// two items or more, and a plan of at most [`PLAN_MAX_BYTES`].
+///
+/// # Errors
+/// `TooLarge` / `OutOfMemory` from the plan's buffers.
+pub(crate) fn batch_plan<D: Dim>(
+    sys: &Trained<D>,
+    items: usize,
+    steps: usize,
+    dt: f64,
+    tau: f64,
+    integrator: Integrator,
+) -> Result<Option<StepPlan>>
+where
+    DefaultAllocator: Alloc<D>,
+{
+    if items < 2 || StepPlan::bytes(steps, sys.basis.len(), integrator) > PLAN_MAX_BYTES {
+        return Ok(None);
+    }
+    sys.step_plan(steps, dt, tau, integrator).map(Some)
 }
 
 /// τ and the number of steps of an execution (math.md §7 time grid), with its step checked stable.

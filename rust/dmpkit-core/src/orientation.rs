@@ -8,7 +8,9 @@ use rayon::prelude::*;
 
 use crate::config::{check_times, DmpConfig};
 use crate::error::{DmpError, Result};
-use crate::execution::{check_finite_output, check_output_memory, grid, phase_grid, Execution};
+use crate::execution::{
+    batch_plan, check_finite_output, check_output_memory, grid, phase_grid, Execution,
+};
 use crate::formulation::{Law, TargetMap};
 use crate::interrupt::Ticker;
 use crate::memory;
@@ -427,6 +429,8 @@ impl OrientationDmp {
             error,
             ..
         } = &mut out;
+        // the items share their phases: the kernel activations are computed once for all
+        let plan = batch_plan(&fit.sys, b, steps, dt, tau, opts.integrator)?;
         if b > 0 {
             parallel::run(b.saturating_mul(n), |stop| {
                 quat.par_chunks_mut(4 * n)
@@ -436,15 +440,17 @@ impl OrientationDmp {
                     .zip(items.par_iter_mut())
                     .enumerate()
                     .try_for_each(|(i, ((((quat, omega), omega_dot), error), (goal, exec)))| {
-                        exec.run(
-                            steps,
-                            dt,
-                            |k| match k % crate::interrupt::TICK_EVERY {
-                                0 => parallel::check(stop),
-                                _ => Ok(()),
-                            },
-                            |k, s| write_sample(s, *goal, tau, k, quat, omega, omega_dot, error),
-                        )?;
+                        let tick = |k| match k % crate::interrupt::TICK_EVERY {
+                            0 => parallel::check(stop),
+                            _ => Ok(()),
+                        };
+                        let goal = *goal;
+                        let sink =
+                            |k, s: &_| write_sample(s, goal, tau, k, quat, omega, omega_dot, error);
+                        match &plan {
+                            Some(p) => exec.run_planned(steps, dt, p, tick, sink)?,
+                            None => exec.run(steps, dt, tick, sink)?,
+                        }
                         let arrays = [(&quat[..], 4), (omega, 3), (omega_dot, 3), (error, 3)];
                         check_finite_output(&arrays, dt)
                             .map_err(|e| DmpError::NotFinite(format!("item {i}: {e}")))

@@ -10,7 +10,7 @@ use rayon::prelude::*;
 use crate::config::{check_curve, check_point, check_times, DmpConfig};
 use crate::error::{DmpError, Result};
 use crate::execution::{
-    check_finite_output, check_output_memory, grid, phase_grid, write_point, Execution,
+    batch_plan, check_finite_output, check_output_memory, grid, phase_grid, write_point, Execution,
 };
 use crate::formulation::{Law, TargetMap};
 use crate::interrupt::Ticker;
@@ -454,6 +454,8 @@ where
             phase: phase_grid(fit.sys.alpha_x, dt, tau, n)?,
         };
         let chunk = d * n;
+        // the items share their phases: the kernel activations are computed once for all
+        let plan = batch_plan(&fit.sys, b, steps, dt, tau, opts.integrator)?;
         let Trajectory { pos, vel, acc, .. } = &mut out;
         if b > 0 {
             parallel::run(b.saturating_mul(n), |stop| {
@@ -463,15 +465,15 @@ where
                     .zip(items.par_iter_mut())
                     .enumerate()
                     .try_for_each(|(i, (((pos, vel), acc), exec))| {
-                        exec.run(
-                            steps,
-                            dt,
-                            |k| match k % crate::interrupt::TICK_EVERY {
-                                0 => parallel::check(stop),
-                                _ => Ok(()),
-                            },
-                            |k, s| write_point(s, tau, k, pos, vel, acc),
-                        )?;
+                        let tick = |k| match k % crate::interrupt::TICK_EVERY {
+                            0 => parallel::check(stop),
+                            _ => Ok(()),
+                        };
+                        let sink = |k, s: &_| write_point(s, tau, k, pos, vel, acc);
+                        match &plan {
+                            Some(p) => exec.run_planned(steps, dt, p, tick, sink)?,
+                            None => exec.run(steps, dt, tick, sink)?,
+                        }
                         check_finite_output(&[(pos, d), (vel, d), (acc, d)], dt)
                             .map_err(|e| DmpError::NotFinite(format!("item {i}: {e}")))
                     })

@@ -5,7 +5,7 @@
 
 use nalgebra::{Dim, Dyn, Vector3};
 
-use crate::basis::{decay_phase, phase_decay, Basis};
+use crate::basis::{decay_phase, phase_decay, ActivationPlan, Basis};
 use crate::config::{check_positive, DmpConfig, Gains};
 use crate::error::{DmpError, Result};
 use crate::formulation::{Formulation, Law, TargetMap};
@@ -232,6 +232,43 @@ where
         warnings,
     ))
 }
+
+/// The phases and kernel activations of an execution's steps, shared by a batch (see
+/// [`Trained::step_plan`]).
+#[derive(Clone, Debug, Default)]
+pub struct StepPlan {
+    /// Phase at the end of step `k`.
+    x1: Vec<f64>,
+    /// Phase at the middle of step `k`.
+    xh: Vec<f64>,
+    /// Activations at the start, then per step at the middle (RK4) and the end.
+    act: ActivationPlan,
+    rk4: bool,
+}
+
+impl StepPlan {
+    /// Bytes a plan of `steps` steps holds at most for `kernels` kernels.
+    pub fn bytes(steps: usize, kernels: usize, integrator: Integrator) -> u128 {
+        let evals = 1 + steps as u128 * if integrator == Integrator::Rk4 { 2 } else { 1 };
+        // offsets and scale (8 bytes each), entries (16 bytes) per active kernel, phases
+        evals * (16 + 16 * kernels as u128) + 16 * steps as u128
+    }
+}
+
+/// An iterator of known length (the chain of phases of [`Trained::step_plan`]).
+struct Counted<I>(I, usize);
+
+impl<I: Iterator<Item = f64>> Iterator for Counted<I> {
+    type Item = f64;
+    fn next(&mut self) -> Option<f64> {
+        self.0.next()
+    }
+    fn size_hint(&self) -> (usize, Option<usize>) {
+        (self.1, Some(self.1))
+    }
+}
+
+impl<I: Iterator<Item = f64>> ExactSizeIterator for Counted<I> {}
 
 /// Integration state of one system: `(y, z, x)` plus the forcing value and right-hand side at
 /// that state, cached so each Euler step evaluates the kernels once and each RK4 step twice.
@@ -461,13 +498,20 @@ where
         law.rhs_into(self.gains, y, z, f, *x, r);
     }
 
+    /// The phase's decay factors over a step of `dt` and over half of it (math.md §7).
+    #[inline]
+    pub fn decay_factors(&self, dt: f64, tau: f64) -> (f64, f64) {
+        (
+            phase_decay(self.alpha_x, dt, tau),
+            phase_decay(self.alpha_x, 0.5 * dt, tau),
+        )
+    }
+
     /// The phases at the end and (for RK4) the middle of a step from `x` (math.md §7).
     #[inline]
     pub fn step_phases(&self, x: f64, dt: f64, tau: f64) -> (f64, f64) {
-        (
-            decay_phase(x, phase_decay(self.alpha_x, dt, tau)),
-            decay_phase(x, phase_decay(self.alpha_x, 0.5 * dt, tau)),
-        )
+        let (full, half) = self.decay_factors(dt, tau);
+        (decay_phase(x, full), decay_phase(x, half))
     }
 
     /// Advances `s` by `dt` (math.md §7: forward Euler or RK4, phase exact). Allocation-free.
@@ -481,7 +525,24 @@ where
         dt: f64,
         tau: f64,
     ) {
-        let (x1, xh) = self.step_phases(s.x, dt, tau);
+        self.step_decaying(law, integrator, s, w, dt, tau, self.decay_factors(dt, tau));
+    }
+
+    /// [`Trained::step`] with the decay factors of `dt` already computed (a rollout's steps
+    /// share them).
+    #[inline]
+    #[allow(clippy::too_many_arguments)]
+    pub fn step_decaying(
+        &self,
+        law: &Law<D>,
+        integrator: Integrator,
+        s: &mut State<D>,
+        w: &mut Scratch<D>,
+        dt: f64,
+        tau: f64,
+        (full, half): (f64, f64),
+    ) {
+        let (x1, xh) = (decay_phase(s.x, full), decay_phase(s.x, half));
         if integrator == Integrator::Rk4 {
             self.basis
                 .forcing_into(&self.weights, xh, &mut s.hint, &mut w.fh);
@@ -489,6 +550,76 @@ where
         self.basis
             .forcing_into(&self.weights, x1, &mut s.hint, &mut w.f1);
         self.advance(law, integrator, s, w, dt / tau, x1, xh);
+    }
+
+    /// The phases and kernel activations of `steps` steps of `dt` from the start (`x = 1`),
+    /// shared by every execution with this τ, dt and integrator (see [`ActivationPlan`]).
+    ///
+    /// # Errors
+    /// `TooLarge` / `OutOfMemory` when the plan does not fit the memory limit.
+    pub fn step_plan(
+        &self,
+        steps: usize,
+        dt: f64,
+        tau: f64,
+        integrator: Integrator,
+    ) -> Result<StepPlan> {
+        let mut x1s = crate::memory::with_capacity(steps)?;
+        let mut xhs = crate::memory::with_capacity(steps)?;
+        let mut x = 1.0;
+        for _ in 0..steps {
+            let (x1, xh) = self.step_phases(x, dt, tau);
+            x1s.push(x1);
+            xhs.push(xh);
+            x = x1;
+        }
+        let rk4 = integrator == Integrator::Rk4;
+        // in the order of the forcing evaluations of `initial_state` and `step`: the start,
+        // then per step the middle (RK4) and the end
+        let phases = std::iter::once(1.0).chain(
+            x1s.iter()
+                .zip(&xhs)
+                .flat_map(|(&x1, &xh)| {
+                    if rk4 {
+                        [Some(xh), Some(x1)]
+                    } else {
+                        [Some(x1), None]
+                    }
+                })
+                .flatten(),
+        );
+        let count = 1 + steps * if rk4 { 2 } else { 1 };
+        let act = self.basis.plan(Counted(phases, count), 0)?;
+        Ok(StepPlan {
+            x1: x1s,
+            xh: xhs,
+            act,
+            rk4,
+        })
+    }
+
+    /// Step `k` (from step `k`'s start state) with the phases and activations of `plan`: the
+    /// values of [`Trained::step`] bit for bit, without evaluating a kernel.
+    #[inline]
+    #[allow(clippy::too_many_arguments)]
+    pub fn step_planned(
+        &self,
+        law: &Law<D>,
+        integrator: Integrator,
+        s: &mut State<D>,
+        w: &mut Scratch<D>,
+        plan: &StepPlan,
+        k: usize,
+        h: f64,
+    ) {
+        let (x1, xh) = (plan.x1[k], plan.xh[k]);
+        if plan.rk4 {
+            plan.act.forcing_into(1 + 2 * k, &self.weights, &mut w.fh);
+            plan.act.forcing_into(2 + 2 * k, &self.weights, &mut w.f1);
+        } else {
+            plan.act.forcing_into(1 + k, &self.weights, &mut w.f1);
+        }
+        self.advance(law, integrator, s, w, h, x1, xh);
     }
 
     /// One step with the forcing values already in `w.f1` (at the end of the step, phase `x1`)

@@ -174,7 +174,7 @@ macro_rules! point_classes {
 
             #[allow(clippy::too_many_arguments)]
             #[pyo3(signature = (starts, goals, dt, tau, duration, rotation, integrator,
-                                                initial_velocity, weights=None))]
+                                                                initial_velocity, weights=None))]
             fn rollout_batch<'py>(
                 &self,
                 py: Python<'py>,
