@@ -1,65 +1,20 @@
 //! Criterion benchmarks of the core on the reference problem: one 3-D demonstration of 3851
-//! samples (7.7 s at 500 Hz) with 100 kernels, and the same timing in 7 dimensions (a joint-space
-//! motion). Run `cargo bench`; CI only compiles them.
+//! samples (7.7 s at 500 Hz) with 100 kernels, the same timing in 7 dimensions (a joint-space
+//! motion), least squares up to 6000 samples x 1500 kernels, and batches over goals and over
+//! weight sets. Run `cargo bench --bench core`; CI only compiles them.
 
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use dmpkit_core::{
-    quat_exp, CartesianDmp, DmpConfig, DynDmp, ExecOptions, Integrator, PositionDmp, Quat,
-    RotationSpec,
+    CartesianDmp, DmpConfig, DynDmp, ExecOptions, Integrator, PositionDmp, RotationSpec,
+    TrainMethod,
 };
 use nalgebra::Vector3;
 
-const SAMPLES: usize = 3851;
-const DT: f64 = 0.002;
+mod common;
 
-/// Minimum-jerk progress at sample time `s` of a demo of length `tf`.
-fn progress(s: f64, tf: f64) -> f64 {
-    let u = s / tf;
-    u * u * u * (10.0 - 15.0 * u + 6.0 * u * u)
-}
-
-fn demo() -> (Vec<f64>, Vec<f64>, Vec<[f64; 4]>) {
-    let t: Vec<f64> = (0..SAMPLES).map(|k| k as f64 * DT).collect();
-    let tf = t[SAMPLES - 1];
-    let (y0, g) = (
-        Vector3::new(-0.32, 0.54, 0.18),
-        Vector3::new(0.11, 0.75, 0.4),
-    );
-    let q0 = Quat::new(0.37, 0.6263, -0.67, -0.14);
-    let q0 = q0.scale(1.0 / q0.norm());
-    let mut y = Vec::with_capacity(3 * SAMPLES);
-    let mut q = Vec::with_capacity(SAMPLES);
-    for &s in &t {
-        let m = progress(s, tf);
-        let bump = (std::f64::consts::PI * m).sin();
-        y.extend((y0 + (g - y0) * m + Vector3::new(0.0, -0.12, 0.15) * bump).iter());
-        q.push((quat_exp(Vector3::new(1.1, -0.6, 0.9) * (0.5 * m)) * q0).to_array());
-    }
-    (t, y, q)
-}
-
-/// Seven joints moving from one configuration to another with a different bump each.
-fn joint_demo(t: &[f64]) -> Vec<f64> {
-    let tf = t[t.len() - 1];
-    let (q0, qg) = (
-        [0.1, -0.4, 0.2, 1.1, -0.3, 0.6, 0.0],
-        [0.9, 0.3, -0.5, 1.6, 0.4, -0.2, 1.2],
-    );
-    t.iter()
-        .flat_map(|&s| {
-            let m = progress(s, tf);
-            (0..7).map(move |j| {
-                q0[j] + (qg[j] - q0[j]) * m + 0.1 * (j as f64 + 1.0).sqrt() * (3.0 * m).sin()
-            })
-        })
-        .collect()
-}
-
-fn config() -> DmpConfig {
-    DmpConfig::builder().n_kernels(100).build().unwrap()
-}
+use common::{config, demo, joint_demo, long_demo, wobble_demo, DT, SAMPLES};
 
 fn benches(c: &mut Criterion) {
     let (t, y, q) = demo();
@@ -98,6 +53,44 @@ fn benches(c: &mut Criterion) {
     c.bench_function("train/joints7_lwr", |b| {
         b.iter(|| joints.fit(black_box(&t), &yj, None, None, None).unwrap())
     });
+    let qw = wobble_demo(&t, &q);
+    c.bench_function("train/cartesian_lwr_wobble", |b| {
+        b.iter(|| cart.fit(black_box(&t), &y, &qw, None, None, None).unwrap())
+    });
+    let ls = DmpConfig::builder()
+        .n_kernels(100)
+        .train(TrainMethod::Ls)
+        .build()
+        .unwrap();
+    let mut pos_ls = PositionDmp::new(ls);
+    c.bench_function("train/position_ls", |b| {
+        b.iter(|| pos_ls.fit(black_box(&t), &y, None, None, None).unwrap())
+    });
+    let mut cart_ls = CartesianDmp::new(ls);
+    c.bench_function("train/cartesian_ls", |b| {
+        b.iter(|| {
+            cart_ls
+                .fit(black_box(&t), &y, &q, None, None, None)
+                .unwrap()
+        })
+    });
+    let (t_long, y_long) = long_demo(6000);
+    let big = DmpConfig::builder()
+        .n_kernels(1500)
+        .train(TrainMethod::Ls)
+        .build()
+        .unwrap();
+    let mut pos_big = PositionDmp::new(big);
+    let mut slow = c.benchmark_group("train_large");
+    slow.sample_size(10);
+    slow.bench_function("position_ls_6000x1500", |b| {
+        b.iter(|| {
+            pos_big
+                .fit(black_box(&t_long), &y_long, None, None, None)
+                .unwrap()
+        })
+    });
+    slow.finish();
 
     c.bench_function("rollout/position_euler_3850", |b| {
         b.iter(|| {
@@ -174,6 +167,22 @@ fn benches(c: &mut Criterion) {
     group.bench_function("position_256_goals", |b| {
         b.iter(|| {
             pos.rollout_batch(black_box(&starts), &goals, DT, None, &opts)
+                .unwrap()
+        })
+    });
+    // policy search: 256 weight sets around the fitted ones, one start and goal
+    let own = pos.fitted().unwrap().sys.weights.as_slice().to_vec();
+    let weights: Vec<f64> = (0..256)
+        .flat_map(|i| {
+            own.iter()
+                .enumerate()
+                .map(move |(k, w)| w * (1.0 + 0.01 * ((i * 31 + k) % 17) as f64))
+        })
+        .collect();
+    let (same_s, same_g) = (start.repeat(256), goal.repeat(256));
+    group.bench_function("position_256_weight_sets", |b| {
+        b.iter(|| {
+            pos.rollout_batch_weights(black_box(&same_s), &same_g, &weights, DT, None, &opts)
                 .unwrap()
         })
     });

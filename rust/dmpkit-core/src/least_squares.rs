@@ -39,6 +39,9 @@ fn negligible_exponent() -> f64 {
 /// Weights `w` (N rows of `m` values, row-major) minimising `‖Φw − F‖² + λ‖w‖²` for targets
 /// `fd` (T rows of `m`).
 pub fn solve(basis: &Basis, x: &[f64], fd: &[f64], m: usize, ridge: f64) -> Result<Vec<f64>> {
+    if let Some(w) = crate::semi_normal::solve(basis, x, fd, m, ridge)? {
+        return Ok(w);
+    }
     let sys = triangularise(basis, x, fd, m, ridge)?;
     if let Some(w) = sys.back_substitute() {
         return Ok(w);
@@ -48,7 +51,12 @@ pub fn solve(basis: &Basis, x: &[f64], fd: &[f64], m: usize, ridge: f64) -> Resu
 }
 
 /// The non-negligible kernels `[lo, hi)` at phase `x` and their values `x Ψ̃_i/ΣΨ̃` in `row`.
-fn row_window(basis: &Basis, x: f64, hint: &mut usize, row: &mut Vec<f64>) -> (usize, usize) {
+pub(crate) fn row_window(
+    basis: &Basis,
+    x: f64,
+    hint: &mut usize,
+    row: &mut Vec<f64>,
+) -> (usize, usize) {
     let n = basis.len();
     let (i0, e0) = basis.nearest(x, *hint);
     *hint = i0;
@@ -70,12 +78,20 @@ fn row_window(basis: &Basis, x: f64, hint: &mut usize, row: &mut Vec<f64>) -> (u
         hi += 1;
     }
     row.clear();
-    let mut sum = 0.0;
-    for i in lo..hi {
-        let p = (m - exponent(i)).exp();
-        row.push(p);
-        sum += p;
+    // the activations in blocks through the vectorised exp (a fit evaluates ~T·b of them)
+    const BLOCK: usize = 64;
+    let (mut args, mut out) = ([0.0; BLOCK], [0.0; BLOCK]);
+    let mut i = lo;
+    while i < hi {
+        let len = (hi - i).min(BLOCK);
+        for (a, j) in args[..len].iter_mut().zip(i..) {
+            *a = m - exponent(j);
+        }
+        crate::fastexp::exp_into(&args[..len], &mut out[..len]);
+        row.extend_from_slice(&out[..len]);
+        i += len;
     }
+    let sum: f64 = row.iter().sum();
     let s = x / sum;
     for v in row.iter_mut() {
         *v *= s;
@@ -85,7 +101,7 @@ fn row_window(basis: &Basis, x: f64, hint: &mut usize, row: &mut Vec<f64>) -> (u
 
 /// Upper-triangular banded `R` (row `i` holds columns `i..i+bw`) and the rotated right-hand
 /// side `q`, filled row by row.
-struct Banded {
+pub(crate) struct Banded {
     n: usize,
     bw: usize,
     m: usize,
@@ -109,6 +125,27 @@ impl Banded {
             a: vec![0.0; bw],
             f: vec![0.0; m],
         })
+    }
+
+    /// A complete factor `r` (a Cholesky factor of the normal equations) without a rotated
+    /// right-hand side.
+    pub(crate) fn from_factor(n: usize, bw: usize, m: usize, r: Vec<f64>) -> Self {
+        Banded {
+            n,
+            bw,
+            m,
+            r,
+            q: Vec::new(),
+            filled: vec![true; n],
+            a: Vec::new(),
+            f: Vec::new(),
+        }
+    }
+
+    /// Solves `RᵀR v = b` in place (`b`: N rows of `m` values).
+    pub(crate) fn solve_normal(&self, b: &mut [f64]) {
+        self.solve_t(b, self.m);
+        self.solve(b, self.m);
     }
 
     /// Rotates one row (values `vals` on columns `lo..`, right-hand side `rhs`) into `R`.
@@ -179,7 +216,7 @@ impl Banded {
     }
 
     /// Solves `R v = b` in place (back substitution).
-    fn solve(&self, b: &mut [f64], stride: usize) {
+    pub(crate) fn solve(&self, b: &mut [f64], stride: usize) {
         for i in (0..self.n).rev() {
             let row = &self.r[i * self.bw..(i + 1) * self.bw];
             let end = (i + self.bw).min(self.n);
@@ -193,21 +230,23 @@ impl Banded {
         }
     }
 
-    /// Solves `Rᵀ v = b` in place (forward substitution).
-    fn solve_t(&self, b: &mut [f64]) {
+    /// Solves `Rᵀ v = b` in place (forward substitution; `stride` values per row of `b`).
+    fn solve_t(&self, b: &mut [f64], stride: usize) {
         for i in 0..self.n {
             let row = &self.r[i * self.bw..(i + 1) * self.bw];
             let end = (i + self.bw).min(self.n);
-            b[i] /= row[0];
-            let bi = b[i];
-            for (j, a) in (i + 1..end).zip(&row[1..]) {
-                b[j] -= a * bi;
+            for c in 0..stride {
+                b[i * stride + c] /= row[0];
+                let bi = b[i * stride + c];
+                for (j, a) in (i + 1..end).zip(&row[1..]) {
+                    b[j * stride + c] -= a * bi;
+                }
             }
         }
     }
 
     /// An estimate of `cond(R) = σ_max/σ_min` by power and inverse iteration on `RᵀR`.
-    fn condition(&self) -> f64 {
+    pub(crate) fn condition(&self) -> f64 {
         let n = self.n;
         let norm = |v: &[f64]| v.iter().map(|a| a * a).sum::<f64>().sqrt();
         // a start vector with no special structure relative to the basis
@@ -228,7 +267,7 @@ impl Banded {
         for _ in 0..COND_ITERATIONS {
             let s = norm(&u);
             u.iter_mut().for_each(|a| *a /= s);
-            self.solve_t(&mut u);
+            self.solve_t(&mut u, 1);
             self.solve(&mut u, 1);
             small_inv = norm(&u);
         }
@@ -453,6 +492,42 @@ mod tests {
                     "n={n} κ={kappa}: {a} vs {s}"
                 );
             }
+        }
+    }
+
+    #[test]
+    fn semi_normal_equations_match_the_qr_and_defer_when_ill_conditioned() {
+        for &(n, kappa, t, ridge) in &[
+            (20, 1.0, 301, 0.0),
+            (100, 1.0, 3851, 0.0),
+            (100, 1.5, 1500, 0.0),
+            (40, 0.5, 500, 1e-3),
+            (60, 1.0, 800, 1.0),
+            (1500, 1.0, 6000, 0.0),
+        ] {
+            let (b, x, fd) = problem(n, kappa, t);
+            let fast = crate::semi_normal::solve(&b, &x, &fd, 3, ridge)
+                .unwrap()
+                .expect("well-conditioned: the semi-normal path applies");
+            let qr = triangularise(&b, &x, &fd, 3, ridge)
+                .unwrap()
+                .back_substitute()
+                .expect("well-conditioned");
+            let scale = qr.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+            for (a, q) in fast.iter().zip(&qr) {
+                assert!(
+                    (a - q).abs() <= QR_VS_SVD_RTOL * scale,
+                    "n={n} κ={kappa}: {a} vs {q}"
+                );
+            }
+        }
+        // wider kernels (cond above the path's bound: 1.3e5 at κ = 2) and rank deficiency go
+        // to the QR
+        for (n, kappa, t) in [(100, 3.0, 1500), (100, 10.0, 1500), (50, 1.0, 20)] {
+            let (b, x, fd) = problem(n, kappa, t);
+            assert!(crate::semi_normal::solve(&b, &x, &fd, 3, 0.0)
+                .unwrap()
+                .is_none());
         }
     }
 

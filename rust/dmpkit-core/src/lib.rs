@@ -52,6 +52,7 @@ mod orientation;
 mod parallel;
 mod point;
 mod rotation;
+mod semi_normal;
 mod so3;
 mod stability;
 mod system;
