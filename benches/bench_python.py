@@ -29,6 +29,8 @@ SAMPLES = 3851
 BATCH_MEMORY = 8 << 30
 DT = 0.002
 N_KERNELS = 100
+#: Weight sets of one policy-search update (PI^BB and CMA-ES typically sample 10-50).
+WEIGHT_SETS = 24
 
 
 def demo() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -107,6 +109,12 @@ def dmpkit_rows(backend: str, repeats: int, batch: int) -> dict[str, float]:
     out: dict[str, float] = {}
     out["train, position"] = median_time(lambda: pos.fit(t, y), reps)
     out["train, position + orientation"] = median_time(lambda: cart.fit(t, y, q), reps)
+    pos_ls = dmpkit.PositionDMP(n_kernels=N_KERNELS, train="ls", backend=backend)
+    cart_ls = dmpkit.CartesianDMP(n_kernels=N_KERNELS, train="ls", backend=backend)
+    out["train least squares, position"] = median_time(lambda: pos_ls.fit(t, y), reps)
+    out["train least squares, position + orientation"] = median_time(
+        lambda: cart_ls.fit(t, y, q), reps
+    )
     out["one step from Python, position"] = median_time(
         fresh_steps(lambda: pos.start(START, GOAL), steps), reps, steps
     )
@@ -159,6 +167,17 @@ def dmpkit_rows(backend: str, repeats: int, batch: int) -> dict[str, float]:
         out[f"{batch} rollouts in a Python loop"] = median_time(
             lambda: [pos.rollout(s, g, DT) for s, g in zip(starts, goals)], 1
         )
+        # policy search: one update's rollouts, WEIGHT_SETS perturbed weight sets of the 7-joint
+        # DMP, through rollout_batch(weights=...) and through a Python loop of copies
+        joints.fit(t, yj)
+        w = joints.weights[None] + rng.normal(0, 5.0, (WEIGHT_SETS, *joints.weights.shape))
+        out[f"rollout_batch, {WEIGHT_SETS} weight sets, 7 joints"] = median_time(
+            lambda: joints.rollout_batch(J_START, J_GOAL, DT, weights=w), reps
+        )
+        out[f"{WEIGHT_SETS} with_weights().rollout() in a Python loop, 7 joints"] = median_time(
+            lambda: [joints.with_weights(wi).rollout(J_START, J_GOAL, DT) for wi in w],
+            max(3, reps // 5),
+        )
     return out
 
 
@@ -199,6 +218,10 @@ def movement_primitives_rows(repeats: int) -> dict[str, float] | None:
     reps = max(3, repeats // 10)
     out["train, position"] = median_time(lambda: pos.imitate(t, y), reps)
     out["train, position + orientation"] = median_time(lambda: cart.imitate(t, yq), reps)
+    # movement_primitives' imitation is itself a (ridge) least-squares fit: the same measurement
+    # is the reference for dmpkit's train="ls" rows
+    out["train least squares, position"] = out["train, position"]
+    out["train least squares, position + orientation"] = out["train, position + orientation"]
     pos.configure(start_y=START, goal_y=GOAL)
     cart.configure(start_y=np.hstack([START, Q_START]), goal_y=np.hstack([GOAL, Q_GOAL]))
     n = 385

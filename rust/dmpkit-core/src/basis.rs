@@ -232,8 +232,9 @@ impl Basis {
         *out *= x / den;
     }
 
+    /// The exponent `h_i (x − c_i)²` of kernel `i` at phase `x`.
     #[inline]
-    fn exponent(&self, i: usize, x: f64) -> f64 {
+    pub(crate) fn exponent(&self, i: usize, x: f64) -> f64 {
         let d = x - self.centers[i];
         self.widths[i] * d * d
     }

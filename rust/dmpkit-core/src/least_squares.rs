@@ -50,20 +50,13 @@ pub fn solve(basis: &Basis, x: &[f64], fd: &[f64], m: usize, ridge: f64) -> Resu
     sys.truncated_svd(rows)
 }
 
-/// The non-negligible kernels `[lo, hi)` at phase `x` and their values `x Ψ̃_i/ΣΨ̃` in `row`.
-pub(crate) fn row_window(
-    basis: &Basis,
-    x: f64,
-    hint: &mut usize,
-    row: &mut Vec<f64>,
-) -> (usize, usize) {
+/// The non-negligible kernels `[lo, hi)` at phase `x` and the smallest exponent `m` among
+/// them: kernel `i` in the window has the shifted activation `exp(m − h_i (x − c_i)²)`.
+pub(crate) fn window(basis: &Basis, x: f64, hint: &mut usize) -> (usize, usize, f64) {
     let n = basis.len();
     let (i0, e0) = basis.nearest(x, *hint);
     *hint = i0;
-    let exponent = |i: usize| {
-        let d = x - basis.centers[i];
-        basis.widths[i] * d * d
-    };
+    let exponent = |i: usize| basis.exponent(i, x);
     // the smallest exponent near i0 (descent may stop on a plateau; see Basis::walk)
     let m = (i0.saturating_sub(1)..(i0 + 2).min(n))
         .map(exponent)
@@ -77,6 +70,17 @@ pub(crate) fn row_window(
     while hi < n && exponent(hi) <= cut {
         hi += 1;
     }
+    (lo, hi, m)
+}
+
+/// The non-negligible kernels `[lo, hi)` at phase `x` and their values `x Ψ̃_i/ΣΨ̃` in `row`.
+pub(crate) fn row_window(
+    basis: &Basis,
+    x: f64,
+    hint: &mut usize,
+    row: &mut Vec<f64>,
+) -> (usize, usize) {
+    let (lo, hi, m) = window(basis, x, hint);
     row.clear();
     // the activations in blocks through the vectorised exp (a fit evaluates ~T·b of them)
     const BLOCK: usize = 64;
@@ -85,18 +89,23 @@ pub(crate) fn row_window(
     while i < hi {
         let len = (hi - i).min(BLOCK);
         for (a, j) in args[..len].iter_mut().zip(i..) {
-            *a = m - exponent(j);
+            *a = m - basis.exponent(j, x);
         }
         crate::fastexp::exp_into(&args[..len], &mut out[..len]);
         row.extend_from_slice(&out[..len]);
         i += len;
     }
+    normalise(row, x);
+    (lo, hi)
+}
+
+/// `row *= x / Σ row`: shifted activations to the row of `Φ` (math.md §6).
+pub(crate) fn normalise(row: &mut [f64], x: f64) {
     let sum: f64 = row.iter().sum();
     let s = x / sum;
     for v in row.iter_mut() {
         *v *= s;
     }
-    (lo, hi)
 }
 
 /// Upper-triangular banded `R` (row `i` holds columns `i..i+bw`) and the rotated right-hand
@@ -504,6 +513,9 @@ mod tests {
             (40, 0.5, 500, 1e-3),
             (60, 1.0, 800, 1.0),
             (1500, 1.0, 6000, 0.0),
+            // rows wider than the widths with a loop of their own (17+), and narrower (< 6)
+            (60, 4.0, 800, 1.0),
+            (40, 0.1, 500, 0.0),
         ] {
             let (b, x, fd) = problem(n, kappa, t);
             let fast = crate::semi_normal::solve(&b, &x, &fd, 3, ridge)

@@ -14,7 +14,11 @@
 use crate::basis::Basis;
 use crate::error::Result;
 use crate::interrupt::Ticker;
-use crate::least_squares::{row_window, Banded};
+use crate::least_squares::{normalise, Banded};
+
+/// Widest row whose Gram loop is compiled for its width (the default kernel width gives windows
+/// of about 13 kernels at any number of kernels); wider rows take the general loop.
+const MAX_FIXED_WIDTH: usize = 16;
 
 /// Largest estimated `cond(Φ)` of this path: there `ε·cond² ≈ 2e-6`, and one refinement step
 /// brings the error bound to `5e-12`, below the QR solve's round-off `ε·cond ≈ 2e-11`.
@@ -30,16 +34,63 @@ fn refinements(cond: f64) -> usize {
     s
 }
 
-/// The rows of `Φ` (only their non-negligible windows) and the Gram system.
+/// The rows of `Φ`, each as `width` values of the columns `lo[k]..lo[k] + width`: the
+/// non-negligible window, padded with exact zeros to the widest window (and shifted left at the
+/// last kernels), so that the loops over a row have a length fixed for the whole fit. The zeros
+/// add exact zeros to every sum: the system is the one of the unpadded windows.
 struct Rows {
     lo: Vec<usize>,
-    start: Vec<usize>,
+    width: usize,
     values: Vec<f64>,
 }
 
 impl Rows {
     fn row(&self, k: usize) -> (usize, &[f64]) {
-        (self.lo[k], &self.values[self.start[k]..self.start[k + 1]])
+        (
+            self.lo[k],
+            &self.values[k * self.width..(k + 1) * self.width],
+        )
+    }
+
+    /// The rows at the phases `x`: the windows first, then every activation through one call of
+    /// the vectorised exp (row by row the calls were too short to vectorise), then the padded,
+    /// normalised rows.
+    fn new(basis: &Basis, x: &[f64], ticker: &mut Ticker) -> Result<Rows> {
+        let (n, t) = (basis.len(), x.len());
+        let mut hint = basis.guess(x.first().copied().unwrap_or(1.0));
+        let mut windows = crate::memory::with_capacity(t)?;
+        let mut args = Vec::new();
+        let mut width = 1;
+        for (k, &xk) in x.iter().enumerate() {
+            ticker.tick(k)?;
+            let (lo, hi, m) = crate::least_squares::window(basis, xk, &mut hint);
+            if args.is_empty() {
+                // sized from the first window (they are all about as wide)
+                args = crate::memory::with_capacity(t.saturating_mul(hi - lo + 2))?;
+            }
+            args.extend((lo..hi).map(|j| m - basis.exponent(j, xk)));
+            windows.push((lo, hi));
+            width = width.max(hi - lo);
+        }
+        let mut act = crate::memory::zeros(args.len())?;
+        crate::fastexp::exp_into(&args, &mut act);
+        drop(args);
+        let width = width.min(n);
+        let mut rows = Rows {
+            lo: crate::memory::with_capacity(t)?,
+            width,
+            values: crate::memory::zeros(t.saturating_mul(width))?,
+        };
+        let mut at = 0;
+        for (k, ((lo, hi), &xk)) in windows.into_iter().zip(x).enumerate() {
+            let row = &mut act[at..at + (hi - lo)];
+            at += hi - lo;
+            normalise(row, xk);
+            let start = lo.min(n - width);
+            rows.values[k * width + (lo - start)..][..hi - lo].copy_from_slice(row);
+            rows.lo.push(start);
+        }
+        Ok(rows)
     }
 }
 
@@ -57,28 +108,13 @@ pub fn solve(
 ) -> Result<Option<Vec<f64>>> {
     let (n, t) = (basis.len(), x.len());
     let mut ticker = Ticker::new();
-    // the rows' windows and values, and the bandwidth of G
-    let mut rows = Rows {
-        lo: crate::memory::with_capacity(t)?,
-        start: crate::memory::with_capacity(t + 1)?,
-        values: Vec::new(),
-    };
-    rows.start.push(0);
-    let mut hint = basis.guess(x.first().copied().unwrap_or(1.0));
-    let mut row = Vec::new();
+    let rows = Rows::new(basis, x, &mut ticker)?;
+    // the bandwidth of G: how far a row's last column reaches past the first column of a row
+    // at or after it (the phase is monotonic, so this is about the window width)
     let (mut bw, mut reach) = (1, 0);
-    for (k, &xk) in x.iter().enumerate() {
-        ticker.tick(k)?;
-        let (lo, hi) = row_window(basis, xk, &mut hint, &mut row);
-        reach = reach.max(hi);
+    for &lo in &rows.lo {
+        reach = reach.max(lo + rows.width);
         bw = bw.max(reach - lo);
-        if rows.values.is_empty() {
-            // sized from the first window (they are all about as wide)
-            rows.values = crate::memory::with_capacity(t.saturating_mul(row.len() + 2))?;
-        }
-        rows.lo.push(lo);
-        rows.values.extend_from_slice(&row);
-        rows.start.push(rows.values.len());
     }
     let bw = bw.min(n);
     crate::memory::check(
@@ -142,6 +178,45 @@ fn accumulate_gram(
     g: &mut [f64],
     rhs: &mut [f64],
 ) {
+    /// The samples' outer products with the row width `W` known at compile time. Each row `i`
+    /// of the band takes `W` products `v_a · v_{a+c}` (`c < W`) from the row padded with zeros:
+    /// the triangle's runs of falling length become runs of one fixed length that vectorise,
+    /// and the products past the window are exact zeros added to entries of the band.
+    #[inline(always)]
+    fn fixed<const W: usize>(
+        rows: &Rows,
+        ks: std::ops::Range<usize>,
+        fd: &[f64],
+        m: usize,
+        bw: usize,
+        g: &mut [f64],
+        rhs: &mut [f64],
+    ) {
+        let mut padded = [0.0; 2 * MAX_FIXED_WIDTH];
+        for k in ks {
+            let (lo, vals) = rows.row(k);
+            padded[..W].copy_from_slice(vals);
+            for a in 0..W {
+                let i = lo + a;
+                let va = padded[a];
+                let gi: &mut [f64; W] = (&mut g[i * bw..i * bw + W]).try_into().unwrap();
+                let vb: &[f64; W] = padded[a..a + W].try_into().unwrap();
+                for c in 0..W {
+                    gi[c] += va * vb[c];
+                }
+            }
+            add_rhs(lo, vals, &fd[k * m..(k + 1) * m], m, rhs);
+        }
+    }
+    #[inline(always)]
+    fn add_rhs(lo: usize, vals: &[f64], f: &[f64], m: usize, rhs: &mut [f64]) {
+        for (a, &va) in vals.iter().enumerate() {
+            let i = lo + a;
+            for (r, fc) in rhs[i * m..(i + 1) * m].iter_mut().zip(f) {
+                *r += va * fc;
+            }
+        }
+    }
     #[inline(always)]
     fn body(
         rows: &Rows,
@@ -152,19 +227,25 @@ fn accumulate_gram(
         g: &mut [f64],
         rhs: &mut [f64],
     ) {
+        macro_rules! widths {
+            ($($w:literal)*) => {
+                match rows.width {
+                    $($w => return fixed::<$w>(rows, ks, fd, m, bw, g, rhs),)*
+                    _ => {}
+                }
+            };
+        }
+        widths!(6 7 8 9 10 11 12 13 14 15 16);
         for k in ks {
             let (lo, vals) = rows.row(k);
-            let f = &fd[k * m..(k + 1) * m];
             for (a, &va) in vals.iter().enumerate() {
                 let i = lo + a;
                 let gi = &mut g[i * bw..i * bw + vals.len() - a];
                 for (gij, vb) in gi.iter_mut().zip(&vals[a..]) {
                     *gij += va * vb;
                 }
-                for (r, fc) in rhs[i * m..(i + 1) * m].iter_mut().zip(f) {
-                    *r += va * fc;
-                }
             }
+            add_rhs(lo, vals, &fd[k * m..(k + 1) * m], m, rhs);
         }
     }
     #[cfg(target_arch = "x86_64")]
