@@ -12,6 +12,7 @@ from __future__ import annotations
 from . import clik, metrics, robots, sim
 from ._constants import FORMULATIONS
 from ._errors import DMPError
+from .coupling import Obstacles
 from .dmp import DMP, CartesianDMP, DMPWarning, OrientationDMP, PositionDMP
 from .limits import get_memory_limit, memory_limit, set_memory_limit
 from .persist import dumps, load, loads
@@ -28,6 +29,7 @@ __all__ = [
     "DMPError",
     "DMPWarning",
     "FORMULATIONS",
+    "Obstacles",
     "OrientationDMP",
     "OrientationTrajectory",
     "Planar",

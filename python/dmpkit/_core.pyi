@@ -8,6 +8,8 @@ from numpy.typing import ArrayLike, NDArray
 
 _F = NDArray[np.float64]
 _Rotation = tuple[str, _F | None, _F | None, _F | None]
+#: Point obstacles ``(centers (M, 3), gamma, beta)``.
+_Obstacles = tuple[_F, float, float]
 
 __all__ = [
     "PositionEngine",
@@ -56,8 +58,23 @@ def scaling_rotation(
 
 @final
 class PositionRunner:
-    def step(self, dt: float) -> None: ...
-    def step_into(self, dt: float, out: _F) -> None: ...
+    def step(
+        self,
+        dt: float,
+        y: ArrayLike | None = None,
+        yd: ArrayLike | None = None,
+        actual: ArrayLike | None = None,
+        coupling: ArrayLike | None = None,
+    ) -> None: ...
+    def step_into(
+        self,
+        dt: float,
+        out: _F,
+        y: ArrayLike | None = None,
+        yd: ArrayLike | None = None,
+        actual: ArrayLike | None = None,
+        coupling: ArrayLike | None = None,
+    ) -> None: ...
     def set_goal(self, goal: ArrayLike) -> None: ...
     @property
     def pos(self) -> _F: ...
@@ -71,6 +88,8 @@ class PositionRunner:
     def t(self) -> float: ...
     @property
     def goal(self) -> _F: ...
+    @property
+    def current_goal(self) -> _F: ...
     @property
     def tau(self) -> float: ...
     @property
@@ -130,6 +149,7 @@ class PositionEngine:
         rotation: _Rotation,
         integrator: str,
         initial_velocity: str,
+        obstacles: _Obstacles | None = None,
     ) -> tuple[_F, _F, _F, _F, _F]: ...
     def rollout_batch(
         self,
@@ -152,12 +172,30 @@ class PositionEngine:
         rotation: _Rotation,
         integrator: str,
         initial_velocity: str,
+        phase_stop: float = 0.0,
+        goal_filter: float | None = None,
+        obstacles: _Obstacles | None = None,
     ) -> PositionRunner: ...
 
 @final
 class DMPRunner:
-    def step(self, dt: float) -> None: ...
-    def step_into(self, dt: float, out: _F) -> None: ...
+    def step(
+        self,
+        dt: float,
+        y: ArrayLike | None = None,
+        yd: ArrayLike | None = None,
+        actual: ArrayLike | None = None,
+        coupling: ArrayLike | None = None,
+    ) -> None: ...
+    def step_into(
+        self,
+        dt: float,
+        out: _F,
+        y: ArrayLike | None = None,
+        yd: ArrayLike | None = None,
+        actual: ArrayLike | None = None,
+        coupling: ArrayLike | None = None,
+    ) -> None: ...
     def set_goal(self, goal: ArrayLike) -> None: ...
     @property
     def pos(self) -> _F: ...
@@ -171,6 +209,8 @@ class DMPRunner:
     def t(self) -> float: ...
     @property
     def goal(self) -> _F: ...
+    @property
+    def current_goal(self) -> _F: ...
     @property
     def tau(self) -> float: ...
     @property
@@ -230,6 +270,7 @@ class DMPEngine:
         rotation: _Rotation,
         integrator: str,
         initial_velocity: str,
+        obstacles: _Obstacles | None = None,
     ) -> tuple[_F, _F, _F, _F, _F]: ...
     def rollout_batch(
         self,
@@ -252,6 +293,9 @@ class DMPEngine:
         rotation: _Rotation,
         integrator: str,
         initial_velocity: str,
+        phase_stop: float = 0.0,
+        goal_filter: float | None = None,
+        obstacles: _Obstacles | None = None,
     ) -> DMPRunner: ...
 
 @final

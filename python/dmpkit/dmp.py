@@ -16,6 +16,7 @@ from . import _validate as v
 from ._backend import BACKENDS, engines
 from ._constants import BRANCHES, FORMULATIONS, INITIAL_VELOCITIES, INTEGRATORS, TRAIN_METHODS
 from ._errors import DMPError
+from .coupling import obstacle_arg
 from .rotation import RotationLike, rotation_arg
 from .trajectory import CartesianTrajectory, OrientationTrajectory, PositionTrajectory, Trajectory
 
@@ -383,6 +384,7 @@ class DMP(_DMPBase):
         integrator: str = "euler",
         duration: float | None = None,
         initial_velocity: str = "zero",
+        obstacles: Any = None,
     ) -> Trajectory:
         """Execute from ``start`` to ``goal``.
 
@@ -404,6 +406,10 @@ class DMP(_DMPBase):
             ``K + 1`` samples, ``K = floor(duration / dt + 0.5)``.
         initial_velocity : {"zero", "demo"}, default "zero"
             ``z0 = 0``, or the demo's initial velocity mapped by the formulation.
+        obstacles : Obstacles or array_like (M, 3), optional
+            Point obstacles to steer around (D = 3 only; docs/math.md §11): their coupling
+            term is computed inside the compiled loop at every step. ``acc`` then includes the
+            term held over the step that led to each sample.
 
         Returns
         -------
@@ -422,6 +428,7 @@ class DMP(_DMPBase):
             rotation_arg(rotation, dims=d),
             integ,
             iv,
+            obstacles=obstacle_arg(obstacles),
         )
         return self._trajectory(*out)
 
@@ -501,6 +508,9 @@ class DMP(_DMPBase):
         rotation: RotationLike = "free",
         integrator: str = "euler",
         initial_velocity: str = "zero",
+        phase_stop: float = 0.0,
+        goal_filter: float | None = None,
+        obstacles: Any = None,
     ) -> Any:
         """A runner for a control loop.
 
@@ -510,11 +520,28 @@ class DMP(_DMPBase):
         shape (3D + 1,); ``run.set_goal(goal)`` changes the goal on the fly (the law is
         recomputed from the original start; position and velocity stay continuous).
 
+        Closed loop (docs/math.md §11): ``run.step(dt, y=None, yd=None, actual=None,
+        coupling=None)`` (and ``step_into(dt, out, ...)``) takes, each optional and of shape
+        (D,): the measured position ``y`` and velocity ``yd`` the step starts from instead of
+        the runner's own (feeding back the runner's own state changes nothing, bit for bit);
+        the robot's ``actual`` position, which drives phase stopping; a ``coupling`` term added
+        to ``τż`` over this step. A refused step (wrong shape, not finite) changes nothing.
+
         Parameters
         ----------
         start, goal : array_like, shape (D,)
         tau, rotation, integrator, initial_velocity
             As for :meth:`rollout`.
+        phase_stop : float, default 0
+            ``α_px >= 0``: the phase runs at ``τẋ = −α_x x / (1 + α_px ‖actual − y‖²)`` while
+            the robot lags the DMP (0: off; try ``1e3``-``1e4`` for errors of centimetres).
+        goal_filter : float, optional
+            ``α_g > 0``: ``set_goal`` then sets the commanded goal, and the goal in use
+            follows it by ``τġ = α_g(g_cmd − g)`` (``run.current_goal``), so that position,
+            velocity and acceleration stay continuous when the goal jumps; under ``global``,
+            ``s_g`` and ``R_g`` follow the filtered goal. Default: a goal change acts at once.
+        obstacles : Obstacles or array_like (M, 3), optional
+            Point obstacles to steer around (D = 3 only), as for :meth:`rollout`.
 
         Returns
         -------
@@ -530,6 +557,9 @@ class DMP(_DMPBase):
             rotation_arg(rotation, dims=d),
             integ,
             iv,
+            phase_stop=v.non_negative(phase_stop, "phase_stop"),
+            goal_filter=v.optional_positive(goal_filter, "goal_filter"),
+            obstacles=obstacle_arg(obstacles),
         )
 
 

@@ -30,6 +30,13 @@ from ._engine import (
     tau_demo_value,
 )
 from .basis import centers, forcing_term, phase, widths
+from .closed_loop import (
+    check_loop_options,
+    fed_velocity,
+    filtered_goal,
+    obstacle_coupling,
+    stopped_alpha_x,
+)
 from .integrate import step as integrate_step
 from .rotation import demo_plane_normal, scaling_rotation, scaling_rotation_nd
 from .train import gradient, position_targets, weights
@@ -208,6 +215,7 @@ class PositionEngine(EngineBase):
         rotation=None,
         integrator="rk4",
         initial_velocity="zero",
+        obstacles=None,
     ):
         """Integrate from ``start`` to ``goal`` on the grid ``t_k = k dt``, ``k = 0..K`` (math.md
         §7).
@@ -219,7 +227,9 @@ class PositionEngine(EngineBase):
             ``y_k``, ``z_k/τ``, ``r_k/τ²``.
         phase : numpy.ndarray, shape (K+1,)
         """
-        runner = self.start(start, goal, tau, rotation, integrator, initial_velocity)
+        runner = self.start(
+            start, goal, tau, rotation, integrator, initial_velocity, obstacles=obstacles
+        )
         dt = check_dt(dt)
         duration = check_duration(duration)
         fit = self._fitted()
@@ -267,7 +277,16 @@ class PositionEngine(EngineBase):
         return t, pos, vel, acc, ph
 
     def start(
-        self, start, goal, tau=None, rotation=None, integrator="rk4", initial_velocity="zero"
+        self,
+        start,
+        goal,
+        tau=None,
+        rotation=None,
+        integrator="rk4",
+        initial_velocity="zero",
+        phase_stop=0.0,
+        goal_filter=None,
+        obstacles=None,
     ) -> PositionRunner:
         """A runner at the math.md §7 start state."""
         fit = self._fitted()
@@ -279,6 +298,9 @@ class PositionEngine(EngineBase):
             rotation,
             _checks.integrator(integrator),
             _checks.initial_velocity(initial_velocity),
+            phase_stop,
+            goal_filter,
+            obstacles,
         )
 
 
@@ -317,10 +339,28 @@ class PositionRunner:
     State ``(y, z, x, t)``; the properties report the current sample as :meth:`rollout` does.
     """
 
-    def __init__(self, engine, start, goal, tau, rotation, integrator, initial_velocity):
+    def __init__(
+        self,
+        engine,
+        start,
+        goal,
+        tau,
+        rotation,
+        integrator,
+        initial_velocity,
+        phase_stop=0.0,
+        goal_filter=None,
+        obstacles=None,
+    ):
         self._engine = engine
         self._fit = engine._fitted()  # a snapshot: refitting the engine does not affect a runner
+        d = self._fit.start.shape[0]
+        self._phase_stop, self._goal_filter, self._obstacles = check_loop_options(
+            phase_stop, goal_filter, obstacles, d
+        )
         self._law = _PositionLaw(engine, self._fit, start, goal, rotation)
+        self._goal_cmd = self._law.g.copy()
+        self._c = np.zeros(d)  # the coupling held over the last step (math.md §11)
         self._rotation = rotation
         self._tau = tau
         self._alpha_x = engine.alpha_x
@@ -337,15 +377,47 @@ class PositionRunner:
             _checks.stable_step(eng.alpha_z, eng.beta_z, self._integrator, dt, self._tau)
             self._stable_dt = dt
 
-    def step(self, dt) -> None:
-        """Advance the state by ``dt > 0`` with the selected integrator."""
+    def step(self, dt, y=None, yd=None, actual=None, coupling=None) -> None:
+        """Advance the state by ``dt > 0`` with the selected integrator (math.md §7), in a
+        closed loop when given (math.md §11): from the measured ``y``, ``yd``; with phase
+        stopping driven by ``actual``; with ``coupling`` (and the obstacles') added to ``τż``,
+        held over the step; then the filtered goal moves toward the commanded one."""
+        d = self.n_dims
+        vecs = {}
+        for name, val in (("y", y), ("yd", yd), ("actual", actual), ("coupling", coupling)):
+            vecs[name] = None if val is None else _checks.as_array(name, val, (d,))
         dt = check_dt(dt)
         self._check_stable(dt)
-        y, z, x = integrate_step(
-            self._law.rhs, self._y, self._z, self._x, dt, self._tau, self._alpha_x, self._integrator
-        )
-        _checks.finite_state(self._law.rhs, y, z, x)
-        self._y, self._z, self._x = y, z, x
+        law_next = None
+        if self._goal_filter is not None and np.any(self._law.g != self._goal_cmd):
+            g = filtered_goal(self._law.g, self._goal_cmd, self._goal_filter, dt, self._tau)
+            law_next = _PositionLaw(self._engine, self._fit, self._law.y0, g, self._rotation)
+        y0 = self._y if vecs["y"] is None else vecs["y"]
+        z0 = self._z if vecs["yd"] is None else fed_velocity(self._z, vecs["yd"], self._tau)
+        c = np.zeros(d) if vecs["coupling"] is None else vecs["coupling"]
+        if self._obstacles is not None:
+            c = c + obstacle_coupling(y0, z0, self._obstacles)
+        alpha_x = self._alpha_x
+        if self._phase_stop > 0.0 and vecs["actual"] is not None:
+            err = vecs["actual"] - y0
+            alpha_x = stopped_alpha_x(alpha_x, self._phase_stop, float(err @ err))
+        law = self._law
+
+        def rhs(yy, zz, xx):
+            return law.rhs(yy, zz, xx) + c
+
+        y1, z1, x1 = integrate_step(rhs, y0, z0, self._x, dt, self._tau, alpha_x, self._integrator)
+        _checks.finite_state(rhs, y1, z1, x1)
+        if law_next is not None:
+            _checks.finite_state(
+                lambda yy, zz, xx: law_next.rhs(yy, zz, xx) + c,
+                y1,
+                z1,
+                x1,
+                _checks.OVERFLOW_AT_GOAL,
+            )
+            self._law = law_next
+        self._y, self._z, self._x, self._c = y1, z1, x1, c
         self._t += dt
 
     @property
@@ -353,11 +425,11 @@ class PositionRunner:
         """D."""
         return int(self._y.shape[0])
 
-    def step_into(self, dt, out) -> None:
+    def step_into(self, dt, out, y=None, yd=None, actual=None, coupling=None) -> None:
         """:meth:`step`, then write ``pos, vel, acc (D each), phase`` into ``out (3D+1,)``."""
         d = self.n_dims
         check_out(out, 3 * d + 1)
-        self.step(dt)
+        self.step(dt, y, yd, actual, coupling)
         out[0:d] = self.pos
         out[d : 2 * d] = self.vel
         out[2 * d : 3 * d] = self.acc
@@ -367,14 +439,26 @@ class PositionRunner:
         """Change the goal (math.md §7 "Goal change").
 
         What is fixed at the start is recomputed as a fresh start from the original start to the
-        new goal; the state ``(y, z, x)`` is kept (positions are absolute).
+        new goal; the state ``(y, z, x)`` is kept (positions are absolute). With a goal filter
+        (math.md §11) only the commanded goal changes; the goal in use follows it step by step.
         """
-        self._apply_goal(self._prepare_goal(goal))
+        law = self._prepare_goal(goal)
+        if self._goal_filter is None:
+            self._apply_goal(law)
+        self._goal_cmd = law.g.copy()
 
     def _prepare_goal(self, goal):
         """The law for a new goal, computed without changing the runner."""
         law = _PositionLaw(self._engine, self._fit, self._law.y0, goal, self._rotation)
-        _checks.finite_state(law.rhs, self._y, self._z, self._x, _checks.OVERFLOW_AT_GOAL)
+        if self._goal_filter is None:
+            c = self._c
+            _checks.finite_state(
+                lambda y, z, x: law.rhs(y, z, x) + c,
+                self._y,
+                self._z,
+                self._x,
+                _checks.OVERFLOW_AT_GOAL,
+            )
         return law
 
     def _apply_goal(self, law) -> None:
@@ -392,8 +476,8 @@ class PositionRunner:
 
     @property
     def acc(self) -> np.ndarray:
-        """``r(y, z, x)/τ²``, shape (D,)."""
-        return self._law.rhs(self._y, self._z, self._x) / self._tau**2
+        """``(r(y, z, x) + C)/τ²``, shape (D,), ``C`` the coupling held over the last step."""
+        return (self._law.rhs(self._y, self._z, self._x) + self._c) / self._tau**2
 
     @property
     def phase(self) -> float:
@@ -405,7 +489,12 @@ class PositionRunner:
 
     @property
     def goal(self) -> np.ndarray:
-        """The current goal ``g``, shape (D,)."""
+        """The commanded goal (the last ``set_goal``, or the start's), shape (D,)."""
+        return self._goal_cmd.copy()
+
+    @property
+    def current_goal(self) -> np.ndarray:
+        """The goal the system uses now (the filtered one with a goal filter), shape (D,)."""
         return self._law.g.copy()
 
     @property

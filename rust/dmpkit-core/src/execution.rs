@@ -26,7 +26,13 @@ where
     pub(crate) law: Law<D>,
     pub(crate) state: State<D>,
     pub(crate) scratch: Scratch<D>,
-    saved: State<D>,
+    pub(crate) saved: State<D>,
+    /// The coupling before the current step (restored with `saved` when a step is refused).
+    pub(crate) saved_coupling: Vector<D>,
+    pub(crate) saved_coupled: bool,
+    pub(crate) saved_time: f64,
+    /// Phase stopping gain `α_px` (math.md §11; 0: off).
+    pub(crate) phase_stop: f64,
     pub(crate) tau: f64,
     pub(crate) integrator: Integrator,
     pub(crate) time: f64,
@@ -50,6 +56,10 @@ where
         let state = sys.checked_initial_state(&law, y0, rule)?;
         Ok(Execution {
             scratch: Scratch::new(sys.dim()),
+            saved_coupling: crate::linalg::zeros(sys.dim()),
+            saved_coupled: false,
+            saved_time: 0.0,
+            phase_stop: 0.0,
             saved: state.clone(),
             sys,
             law,
@@ -105,7 +115,7 @@ where
             state.y = y;
             state.z = z;
         }
-        self.sys.refresh(&law, &mut state);
+        self.sys.refresh_coupled(&law, &mut state, &self.scratch);
         if !state.is_finite() {
             return Err(overflow_at_goal());
         }
@@ -137,6 +147,27 @@ where
                 } = self;
                 sys.step_decaying(law, self.integrator, state, scratch, dt, self.tau, factors);
                 self.time += dt;
+            }
+        }
+        Ok(())
+    }
+
+    /// [`Execution::run`] with the obstacles' coupling in every step (math.md §11), sample `k`
+    /// as a runner stepped with the same obstacles reports it.
+    pub(crate) fn run_coupled(
+        &mut self,
+        steps: usize,
+        dt: f64,
+        obstacles: &crate::closed_loop::Obstacles,
+        mut check: impl FnMut(usize) -> Result<()>,
+        mut sink: impl FnMut(usize, &State<D>),
+    ) -> Result<()> {
+        let fb = crate::closed_loop::Feedback::default();
+        for k in 0..=steps {
+            sink(k, &self.state);
+            if k < steps {
+                check(k)?;
+                self.step_fed(dt, &fb, Some(obstacles))?;
             }
         }
         Ok(())

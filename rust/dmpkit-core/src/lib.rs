@@ -36,6 +36,7 @@
 
 mod basis;
 mod cartesian;
+mod closed_loop;
 mod config;
 pub mod constants;
 mod error;
@@ -60,6 +61,7 @@ mod train;
 
 pub use basis::{decay_phase, phase_decay, Basis};
 pub use cartesian::{CartesianDmp, CartesianRunner};
+pub use closed_loop::{Feedback, Obstacles};
 pub use config::{DmpConfig, DmpConfigBuilder, Gains};
 pub use error::{DmpError, Result};
 pub use execution::step_count;

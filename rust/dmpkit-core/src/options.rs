@@ -95,6 +95,12 @@ pub struct ExecOptions {
     pub initial_velocity: InitialVelocity,
     /// Orientation only: which way to turn.
     pub branch: Branch,
+    /// Phase stopping gain `α_px ≥ 0` of a runner (math.md §11; 0: off).
+    pub phase_stop: f64,
+    /// Goal filter gain `α_g > 0` of a runner (math.md §11; `None`: a goal change acts at once).
+    pub goal_filter: Option<f64>,
+    /// Point obstacles avoided by the position (3-D only; runners and rollouts).
+    pub obstacles: Option<std::sync::Arc<crate::closed_loop::Obstacles>>,
 }
 
 impl Default for ExecOptions {
@@ -105,6 +111,9 @@ impl Default for ExecOptions {
             integrator: Integrator::Euler,
             initial_velocity: InitialVelocity::Zero,
             branch: Branch::Demo,
+            phase_stop: 0.0,
+            goal_filter: None,
+            obstacles: None,
         }
     }
 }
@@ -115,5 +124,25 @@ impl ExecOptions {
         let tau = self.tau.unwrap_or(tau_demo);
         crate::config::check_positive("tau", tau)?;
         Ok(tau)
+    }
+
+    /// The closed-loop options checked (math.md §11): `phase_stop ≥ 0`, `goal_filter > 0`,
+    /// obstacles only for a 3-D position (`dims`).
+    pub(crate) fn check_loop(&self, dims: usize) -> Result<()> {
+        crate::closed_loop::check_phase_stop(self.phase_stop)?;
+        if let Some(a) = self.goal_filter {
+            crate::config::check_positive("goal_filter", a)?;
+        }
+        if self.obstacles.is_some() && dims != 3 {
+            return Err(crate::error::DmpError::InvalidInput {
+                name: "obstacles",
+                reason: format!(
+                    "obstacle avoidance steers a 3-D position; this model has {dims} \
+                     dimension{}",
+                    if dims == 1 { "" } else { "s" }
+                ),
+            });
+        }
+        Ok(())
     }
 }

@@ -7,7 +7,8 @@ use std::sync::Arc;
 use nalgebra::{Dim, Dyn, U3};
 use rayon::prelude::*;
 
-use crate::config::{check_curve, check_point, check_times, DmpConfig};
+use crate::closed_loop::{check_vector, Feedback, Obstacles};
+use crate::config::{check_curve, check_point, check_positive, check_times, DmpConfig};
 use crate::error::{DmpError, Result};
 use crate::execution::{
     batch_plan, check_finite_output, check_output_memory, grid, phase_grid, write_point, Execution,
@@ -19,7 +20,7 @@ use crate::memory;
 use crate::options::ExecOptions;
 use crate::parallel;
 use crate::rotation::RotationSpec;
-use crate::system::{check_fit_memory, curve, fit_system, DemoFrame, Trained};
+use crate::system::{check_fit_memory, curve, fit_system, DemoFrame, State, Trained};
 
 /// A position DMP: a point in 3-D space, with every rotation mode of math.md §5.
 pub type PositionDmp = Dmp<U3>;
@@ -271,6 +272,7 @@ where
     ) -> Result<Trajectory> {
         let fit = self.require_fit()?;
         let (s, g) = (self.point(start, "start")?, self.point(goal, "goal")?);
+        opts.check_loop(fit.dims())?;
         let (tau, steps) = grid(&fit.sys, dt, duration, opts)?;
         let law = fit.law(&s, &g, &opts.rotation)?;
         let (n, d) = (steps + 1, fit.dims());
@@ -299,15 +301,14 @@ where
             ..
         } = &mut out;
         let mut ticker = Ticker::new();
-        exec.run(
-            steps,
-            dt,
-            |k| ticker.tick(k),
-            |k, st| {
-                write_point(st, tau, k, pos, vel, acc);
-                phase[k] = st.x;
-            },
-        )?;
+        let sink = |k: usize, st: &State<D>| {
+            write_point(st, tau, k, pos, vel, acc);
+            phase[k] = st.x;
+        };
+        match &opts.obstacles {
+            Some(o) => exec.run_coupled(steps, dt, o, |k| ticker.tick(k), sink)?,
+            None => exec.run(steps, dt, |k| ticker.tick(k), sink)?,
+        }
         check_finite_output(&[(pos, d), (vel, d), (acc, d)], dt)?;
         Ok(out)
     }
@@ -490,8 +491,9 @@ where
         let fit = self.require_fit()?;
         let (s, g) = (self.point(start, "start")?, self.point(goal, "goal")?);
         let tau = opts.tau_or(fit.sys.tau_demo)?;
+        opts.check_loop(fit.dims())?;
         let law = fit.law(&s, &g, &opts.rotation)?;
-        let exec = Execution::start(
+        let mut exec = Execution::start(
             Arc::clone(&fit.sys),
             law,
             s.clone(),
@@ -499,12 +501,16 @@ where
             tau,
             opts.integrator,
         )?;
+        exec.phase_stop = opts.phase_stop;
         Ok(Runner {
             fit: Arc::clone(fit),
             exec,
             start: s,
+            goal_now: g.clone(),
             goal: g,
             rotation: opts.rotation.clone(),
+            goal_filter: opts.goal_filter,
+            obstacles: opts.obstacles.clone(),
         })
     }
 }
@@ -518,8 +524,13 @@ where
     pub(crate) fit: Arc<PointFit<D>>,
     pub(crate) exec: Execution<D>,
     pub(crate) start: Vector<D>,
+    /// The goal the system uses (the filtered goal when a goal filter is on).
+    pub(crate) goal_now: Vector<D>,
+    /// The commanded goal (`set_goal`); equal to `goal_now` without a filter.
     pub(crate) goal: Vector<D>,
     pub(crate) rotation: RotationSpec,
+    pub(crate) goal_filter: Option<f64>,
+    pub(crate) obstacles: Option<Arc<Obstacles>>,
 }
 
 impl<D: Dim> Runner<D>
@@ -530,23 +541,89 @@ where
     /// the state is unchanged.
     #[inline]
     pub fn step(&mut self, dt: f64) -> Result<()> {
-        self.exec.step(dt)
+        if self.obstacles.is_none() && self.goal_filter.is_none() && !self.exec.scratch.coupled {
+            return self.exec.step(dt);
+        }
+        self.step_with(dt, None, None, None, None)
+    }
+
+    /// One step in a closed loop (math.md §11): from the measured position `y` and velocity
+    /// `yd` instead of the runner's own (each optional), with the robot's `actual` position
+    /// driving phase stopping, and the caller's `coupling` added to `τż` over the step (plus
+    /// the obstacles' term of `start`). With a goal filter the goal then moves toward the
+    /// commanded one. On error (bad input, a bad `dt`, an overflowing step) nothing changes.
+    ///
+    /// # Errors
+    /// `InvalidInput` naming `y`, `yd`, `actual` or `coupling` (wrong length, not finite); the
+    /// errors of [`Runner::step`].
+    pub fn step_with(
+        &mut self,
+        dt: f64,
+        y: Option<&[f64]>,
+        yd: Option<&[f64]>,
+        actual: Option<&[f64]>,
+        coupling: Option<&[f64]>,
+    ) -> Result<()> {
+        let d = self.dims();
+        if let Some(a) = actual {
+            check_vector(a, d, "actual")?;
+        }
+        // the goal of the next step, before anything changes (its law may be refused)
+        let next = match self.goal_filter {
+            Some(alpha_g) if self.goal_now != self.goal => {
+                check_positive("dt", dt)?;
+                let decay = (-alpha_g * dt / self.exec.tau).exp();
+                let mut g = self.goal.clone();
+                g.axpy(decay, &self.goal_now, 1.0);
+                g.axpy(-decay, &self.goal, 1.0);
+                let law = self.fit.law(&self.start, &g, &self.rotation)?;
+                Some((g, law))
+            }
+            _ => None,
+        };
+        let stop_error2 = match actual {
+            Some(a) if self.exec.phase_stop > 0.0 => {
+                let own = y.unwrap_or(self.exec.state.y.as_slice());
+                a.iter().zip(own).map(|(a, b)| (a - b) * (a - b)).sum()
+            }
+            _ => 0.0,
+        };
+        let fb = Feedback {
+            y,
+            yd,
+            stop_error2,
+            coupling,
+        };
+        self.exec.step_fed(dt, &fb, self.obstacles.as_deref())?;
+        if let Some((g, law)) = next {
+            if let Err(e) = self.exec.set_law(law, None) {
+                self.exec.undo_step();
+                return Err(e);
+            }
+            self.goal_now = g;
+        }
+        Ok(())
     }
 
     /// Changes the goal (math.md §7): the law is recomputed from the original start and the new
-    /// goal; position and velocity stay continuous. On error nothing changes.
+    /// goal; position and velocity stay continuous. With a goal filter (math.md §11) only the
+    /// commanded goal changes, and the goal in use follows it step by step. On error nothing
+    /// changes.
     pub fn set_goal(&mut self, goal: &[f64]) -> Result<()> {
         check_point(goal, self.fit.dims(), "goal")?;
         let g = vector_from(self.fit.sys.dim(), goal);
         let law = self.fit.law(&self.start, &g, &self.rotation)?;
-        self.exec.set_law(law, None)?;
+        if self.goal_filter.is_none() {
+            self.exec.set_law(law, None)?;
+            self.goal_now = g.clone();
+        }
         self.goal = g;
         Ok(())
     }
 
     /// The dimension `D`.
     pub fn dims(&self) -> usize {
-        self.goal.len()
+        self.goal_now.len()
     }
     /// Current position.
     pub fn pos(&self) -> &Vector<D> {
@@ -569,9 +646,13 @@ where
     pub fn time(&self) -> f64 {
         self.exec.time
     }
-    /// Current goal.
+    /// The commanded goal (the last `set_goal`, or the start's).
     pub fn goal(&self) -> &Vector<D> {
         &self.goal
+    }
+    /// The goal the system uses now: the filtered goal with a goal filter, else [`Runner::goal`].
+    pub fn current_goal(&self) -> &Vector<D> {
+        &self.goal_now
     }
     /// Temporal scaling τ.
     pub fn tau(&self) -> f64 {

@@ -338,6 +338,11 @@ where
     pub fh: Vector<D>,
     /// F at the end of the step.
     pub f1: Vector<D>,
+    /// The coupling term `C` added to `τż` (math.md §11), held over a step; used when
+    /// `coupled`.
+    pub coupling: Vector<D>,
+    /// Whether `coupling` is part of the right-hand side (false: the open-loop system).
+    pub coupled: bool,
 }
 
 impl<D: Dim> Scratch<D>
@@ -358,7 +363,9 @@ where
             z4: z.clone(),
             r4: z.clone(),
             fh: z.clone(),
-            f1: z,
+            f1: z.clone(),
+            coupling: z,
+            coupled: false,
         }
     }
 }
@@ -638,6 +645,12 @@ where
     ) {
         let g = self.gains;
         let d = s.y.len();
+        // the coupling term, held over the step, in every stage's right-hand side
+        let couple = |w: &Scratch<D>, r: &mut Vector<D>| {
+            if w.coupled {
+                *r += &w.coupling;
+            }
+        };
         match integrator {
             Integrator::Euler => {
                 for i in 0..d {
@@ -652,16 +665,25 @@ where
                     w.z2[i] = s.z[i] + s.r[i] * hh;
                 }
                 law.rhs_into(g, &w.y2, &w.z2, &w.fh, xh, &mut w.r2);
+                if w.coupled {
+                    w.r2 += &w.coupling;
+                }
                 for i in 0..d {
                     w.y3[i] = s.y[i] + w.z2[i] * hh;
                     w.z3[i] = s.z[i] + w.r2[i] * hh;
                 }
                 law.rhs_into(g, &w.y3, &w.z3, &w.fh, xh, &mut w.r3);
+                if w.coupled {
+                    w.r3 += &w.coupling;
+                }
                 for i in 0..d {
                     w.y4[i] = s.y[i] + w.z3[i] * h;
                     w.z4[i] = s.z[i] + w.r3[i] * h;
                 }
                 law.rhs_into(g, &w.y4, &w.z4, &w.f1, x1, &mut w.r4);
+                if w.coupled {
+                    w.r4 += &w.coupling;
+                }
                 let h6 = h / 6.0;
                 for i in 0..d {
                     s.y[i] += (s.z[i] + w.z2[i] * 2.0 + w.z3[i] * 2.0 + w.z4[i]) * h6;
@@ -673,6 +695,18 @@ where
         s.f.copy_from(&w.f1);
         let State { y, z, f, r, .. } = s;
         law.rhs_into(g, y, z, f, x1, r);
+        couple(w, r);
+    }
+
+    /// Recomputes the cached right-hand side of `s` with the coupling of `w` (after the state or
+    /// the coupling changed at the start of a step).
+    #[inline]
+    pub fn refresh_coupled(&self, law: &Law<D>, s: &mut State<D>, w: &Scratch<D>) {
+        let State { y, z, f, x, r, .. } = s;
+        law.rhs_into(self.gains, y, z, f, *x, r);
+        if w.coupled {
+            *r += &w.coupling;
+        }
     }
 
     /// One runner step (math.md §7) that keeps the state when the result would not be finite.

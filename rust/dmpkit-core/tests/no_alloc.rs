@@ -2,7 +2,7 @@
 //! not wait for the allocator. Counted with a global allocator of this test binary.
 
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::cell::Cell;
 
 use dmpkit_core::{
     CartesianDmp, DmpConfig, DynDmp, ExecOptions, Integrator, OrientationDmp, PositionDmp,
@@ -10,11 +10,14 @@ use dmpkit_core::{
 
 struct Counting;
 
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+thread_local! {
+    // per thread: the test harness runs tests on several threads at once
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+}
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        let _ = ALLOCATIONS.try_with(|a| a.set(a.get() + 1));
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
@@ -26,9 +29,9 @@ unsafe impl GlobalAlloc for Counting {
 static GLOBAL: Counting = Counting;
 
 fn allocations_during(f: impl FnOnce()) -> usize {
-    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    let before = ALLOCATIONS.with(Cell::get);
     f();
-    ALLOCATIONS.load(Ordering::SeqCst) - before
+    ALLOCATIONS.with(Cell::get) - before
 }
 
 #[test]
@@ -114,6 +117,68 @@ fn stepping_runners_does_not_allocate() {
                 }
             }),
             0
+        );
+    }
+}
+
+#[test]
+fn closed_loop_steps_do_not_allocate() {
+    let t: Vec<f64> = (0..400).map(|k| k as f64 * 0.005).collect();
+    let curve = |d: usize| -> Vec<f64> {
+        t.iter()
+            .flat_map(|&s| (0..d).map(move |j| (j as f64 + 1.0) * s + (s * j as f64).sin()))
+            .collect()
+    };
+    let cfg = DmpConfig::builder().n_kernels(30).build().unwrap();
+    let obstacles = dmpkit_core::Obstacles::new(&[0.5, 0.5, 0.6, 1.0, 1.2, 0.9], 1000.0, 6.0)
+        .map(std::sync::Arc::new)
+        .unwrap();
+    for integrator in [Integrator::Euler, Integrator::Rk4] {
+        let opts = ExecOptions {
+            integrator,
+            phase_stop: 100.0,
+            ..ExecOptions::default()
+        };
+        let mut any = DynDmp::new(cfg);
+        any.fit(&t, &curve(7), None, None, None).unwrap();
+        let mut run = any.start(&[0.0; 7], &[1.0; 7], &opts).unwrap();
+        run.step(0.005).unwrap();
+        let (mut y, mut yd, mut out) = ([0.0; 7], [0.0; 7], [0.0; 22]);
+        let c = [0.1; 7];
+        assert_eq!(
+            allocations_during(|| {
+                for _ in 0..500 {
+                    run.write_state(&mut out);
+                    y.copy_from_slice(&out[..7]);
+                    yd.copy_from_slice(&out[7..14]);
+                    y[0] += 1e-4;
+                    run.step_with(0.005, Some(&y), Some(&yd), Some(&y), Some(&c))
+                        .unwrap();
+                }
+            }),
+            0,
+            "7-D {integrator:?}"
+        );
+        let mut pos = PositionDmp::new(cfg);
+        pos.fit(&t, &curve(3), None, None, None).unwrap();
+        let popts = ExecOptions {
+            obstacles: Some(obstacles.clone()),
+            goal_filter: Some(10.0),
+            ..opts.clone()
+        };
+        let mut prun = pos.start(&[0.0; 3], &[1.0; 3], &popts).unwrap();
+        prun.step(0.005).unwrap();
+        prun.set_goal(&[1.2, 0.8, 1.0]).unwrap();
+        let actual = [0.01, 0.0, 0.0];
+        assert_eq!(
+            allocations_during(|| {
+                for _ in 0..500 {
+                    prun.step_with(0.005, None, None, Some(&actual), Some(&[0.0, 0.1, 0.0]))
+                        .unwrap();
+                }
+            }),
+            0,
+            "3-D {integrator:?}"
         );
     }
 }

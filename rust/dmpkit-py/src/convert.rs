@@ -350,6 +350,7 @@ pub fn exec_options(
         integrator: Integrator::parse(integrator)?,
         initial_velocity: InitialVelocity::parse(initial_velocity)?,
         branch: Branch::parse(branch)?,
+        ..ExecOptions::default()
     })
 }
 
@@ -383,4 +384,53 @@ pub fn out1(py: Python<'_>, v: Vec<f64>) -> Bound<'_, PyArray1<f64>> {
 /// Values as a new 1-D array.
 pub fn vec_out<'py>(py: Python<'py>, v: &[f64]) -> Bound<'py, PyArray1<f64>> {
     PyArray1::from_slice(py, v)
+}
+
+/// An optional per-step vector (`None` or Python `None`: absent), read as [`real_vector_any`].
+pub fn opt_vector(obj: Option<&Bound<'_, PyAny>>, name: &str, n: usize) -> Res<Option<Vec<f64>>> {
+    match obj {
+        Some(o) if !o.is_none() => Ok(Some(real_vector_any(
+            o,
+            name,
+            n,
+            &format!("{n} real numbers"),
+        )?)),
+        _ => Ok(None),
+    }
+}
+
+/// The engine interface's obstacles `(centers (M, 3), gamma, beta)`, checked by the core.
+pub type ObstacleArg<'py> = Option<(PyReadonlyArray2<'py, f64>, f64, f64)>;
+
+/// The core's obstacles from the engine interface's tuple.
+pub fn obstacles(arg: &ObstacleArg<'_>) -> Res<Option<std::sync::Arc<dmpkit_core::Obstacles>>> {
+    match arg {
+        None => Ok(None),
+        Some((c, gamma, beta)) => {
+            let (v, _, _) = slice2(c, Some(3), "centers")?;
+            Ok(Some(std::sync::Arc::new(dmpkit_core::Obstacles::new(
+                &v, *gamma, *beta,
+            )?)))
+        }
+    }
+}
+
+/// [`exec_options`] with the closed-loop options of a runner (math.md §11).
+#[allow(clippy::too_many_arguments)]
+pub fn loop_options(
+    tau: Option<f64>,
+    rot: &RotationArg<'_>,
+    integrator: &str,
+    initial_velocity: &str,
+    branch: &str,
+    phase_stop: f64,
+    goal_filter: Option<f64>,
+    obstacle_arg: &ObstacleArg<'_>,
+) -> Res<ExecOptions> {
+    Ok(ExecOptions {
+        phase_stop,
+        goal_filter,
+        obstacles: obstacles(obstacle_arg)?,
+        ..exec_options(tau, rot, integrator, initial_velocity, branch)?
+    })
 }

@@ -6,8 +6,8 @@ use numpy::{PyArray1, PyArray2, PyArray3, PyReadonlyArray1, PyReadonlyArray2, Py
 use pyo3::prelude::*;
 
 use crate::convert::{
-    config, exec_options, out1, out2, out3, real, real_vector_any, slice1, slice2, slice3,
-    step_into, vec_out, RotationArg, Shared,
+    config, exec_options, loop_options, opt_vector, out1, out2, out3, real, real_vector_any,
+    slice1, slice2, slice3, step_into, vec_out, ObstacleArg, RotationArg, Shared,
 };
 use crate::errors::{long_call, to_py, Res};
 use crate::fitted::part_getters;
@@ -146,6 +146,8 @@ macro_rules! point_classes {
             }
 
             #[allow(clippy::too_many_arguments)]
+            #[pyo3(signature = (start, goal, dt, tau, duration, rotation, integrator,
+                                initial_velocity, obstacles=None))]
             fn rollout<'py>(
                 &self,
                 py: Python<'py>,
@@ -157,9 +159,12 @@ macro_rules! point_classes {
                 rotation: RotationArg<'py>,
                 integrator: &str,
                 initial_velocity: &str,
+                obstacles: ObstacleArg<'py>,
             ) -> Res<Traj<'py>> {
                 let (s, g) = (slice1(&start), slice1(&goal));
-                let opts = exec_options(tau, &rotation, integrator, initial_velocity, "demo")?;
+                let opts = loop_options(
+                    tau, &rotation, integrator, initial_velocity, "demo", 0.0, None, &obstacles,
+                )?;
                 let inner = self.inner.get();
                 let tr = long_call(py, || inner.rollout(&s, &g, dt, duration, &opts))?;
                 let d = tr.dims;
@@ -223,6 +228,9 @@ macro_rules! point_classes {
                 })
             }
 
+            #[allow(clippy::too_many_arguments)]
+            #[pyo3(signature = (start, goal, tau, rotation, integrator, initial_velocity,
+                                phase_stop=0.0, goal_filter=None, obstacles=None))]
             fn start(
                 &self,
                 start: PyReadonlyArray1<'_, f64>,
@@ -231,9 +239,21 @@ macro_rules! point_classes {
                 rotation: RotationArg<'_>,
                 integrator: &str,
                 initial_velocity: &str,
+                phase_stop: f64,
+                goal_filter: Option<f64>,
+                obstacles: ObstacleArg<'_>,
             ) -> Res<$runner> {
                 let (s, g) = (slice1(&start), slice1(&goal));
-                let opts = exec_options(tau, &rotation, integrator, initial_velocity, "demo")?;
+                let opts = loop_options(
+                    tau,
+                    &rotation,
+                    integrator,
+                    initial_velocity,
+                    "demo",
+                    phase_stop,
+                    goal_filter,
+                    &obstacles,
+                )?;
                 Ok($runner {
                     inner: self.inner.with(|d| d.start(&s, &g, &opts))?,
                 })
@@ -250,17 +270,53 @@ macro_rules! point_classes {
 
         #[pymethods]
         impl $runner {
-            /// Advances by `dt` seconds.
-            fn step(&mut self, dt: &Bound<'_, PyAny>) -> Res<()> {
-                Ok(self.inner.step(real(dt, "dt")?)?)
+            /// Advances by `dt` seconds, optionally from a measured state and with phase
+            /// stopping and a coupling term (math.md §11).
+            #[pyo3(signature = (dt, y=None, yd=None, actual=None, coupling=None))]
+            fn step(
+                &mut self,
+                dt: &Bound<'_, PyAny>,
+                y: Option<&Bound<'_, PyAny>>,
+                yd: Option<&Bound<'_, PyAny>>,
+                actual: Option<&Bound<'_, PyAny>>,
+                coupling: Option<&Bound<'_, PyAny>>,
+            ) -> Res<()> {
+                let dt = real(dt, "dt")?;
+                self.fed_step(dt, y, yd, actual, coupling)
             }
 
-            /// Advances by `dt` and writes `pos (D), vel (D), acc (D), phase` into `out`
-            /// (3D + 1,).
-            fn step_into(&mut self, dt: &Bound<'_, PyAny>, out: &Bound<'_, PyAny>) -> Res<()> {
+            /// [`step`], then writes `pos (D), vel (D), acc (D), phase` into `out` (3D + 1,).
+            #[pyo3(signature = (dt, out, y=None, yd=None, actual=None, coupling=None))]
+            fn step_into(
+                &mut self,
+                dt: &Bound<'_, PyAny>,
+                out: &Bound<'_, PyAny>,
+                y: Option<&Bound<'_, PyAny>>,
+                yd: Option<&Bound<'_, PyAny>>,
+                actual: Option<&Bound<'_, PyAny>>,
+                coupling: Option<&Bound<'_, PyAny>>,
+            ) -> Res<()> {
                 let n = 3 * self.inner.dims() + 1;
+                let open = [y, yd, actual, coupling].iter().all(|a| a.is_none_or(|o| o.is_none()));
+                if open {
+                    return step_into(dt, out, n, |dt, o| {
+                        self.inner.step(dt)?;
+                        self.inner.write_state(o);
+                        Ok(())
+                    });
+                }
+                let d = self.inner.dims();
+                let (y, yd) = (opt_vector(y, "y", d)?, opt_vector(yd, "yd", d)?);
+                let actual = opt_vector(actual, "actual", d)?;
+                let coupling = opt_vector(coupling, "coupling", d)?;
                 step_into(dt, out, n, |dt, o| {
-                    self.inner.step(dt)?;
+                    self.inner.step_with(
+                        dt,
+                        y.as_deref(),
+                        yd.as_deref(),
+                        actual.as_deref(),
+                        coupling.as_deref(),
+                    )?;
                     self.inner.write_state(o);
                     Ok(())
                 })
@@ -297,12 +353,43 @@ macro_rules! point_classes {
                 vec_out(py, self.inner.goal().as_slice())
             }
             #[getter]
+            fn current_goal<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+                vec_out(py, self.inner.current_goal().as_slice())
+            }
+            #[getter]
             fn tau(&self) -> f64 {
                 self.inner.tau()
             }
             #[getter]
             fn n_dims(&self) -> usize {
                 self.inner.dims()
+            }
+        }
+
+        impl $runner {
+            fn fed_step(
+                &mut self,
+                dt: f64,
+                y: Option<&Bound<'_, PyAny>>,
+                yd: Option<&Bound<'_, PyAny>>,
+                actual: Option<&Bound<'_, PyAny>>,
+                coupling: Option<&Bound<'_, PyAny>>,
+            ) -> Res<()> {
+                let open = [y, yd, actual, coupling].iter().all(|a| a.is_none_or(|o| o.is_none()));
+                if open {
+                    return Ok(self.inner.step(dt)?);
+                }
+                let d = self.inner.dims();
+                let (y, yd) = (opt_vector(y, "y", d)?, opt_vector(yd, "yd", d)?);
+                let actual = opt_vector(actual, "actual", d)?;
+                let coupling = opt_vector(coupling, "coupling", d)?;
+                Ok(self.inner.step_with(
+                    dt,
+                    y.as_deref(),
+                    yd.as_deref(),
+                    actual.as_deref(),
+                    coupling.as_deref(),
+                )?)
             }
         }
     };
