@@ -300,8 +300,23 @@ class DMPEngine:
 
 @final
 class OrientationRunner:
-    def step(self, dt: float) -> None: ...
-    def step_into(self, dt: float, out: _F) -> None: ...
+    def step(
+        self,
+        dt: float,
+        q: ArrayLike | None = None,
+        omega: ArrayLike | None = None,
+        actual_q: ArrayLike | None = None,
+        coupling: ArrayLike | None = None,
+    ) -> None: ...
+    def step_into(
+        self,
+        dt: float,
+        out: _F,
+        q: ArrayLike | None = None,
+        omega: ArrayLike | None = None,
+        actual_q: ArrayLike | None = None,
+        coupling: ArrayLike | None = None,
+    ) -> None: ...
     def set_goal(self, q_goal: ArrayLike) -> None: ...
     @property
     def quat(self) -> _F: ...
@@ -317,6 +332,8 @@ class OrientationRunner:
     def t(self) -> float: ...
     @property
     def goal(self) -> _F: ...
+    @property
+    def current_goal(self) -> _F: ...
     @property
     def tau(self) -> float: ...
 
@@ -392,6 +409,8 @@ class OrientationEngine:
         integrator: str,
         initial_velocity: str,
         branch: str,
+        phase_stop: float = 0.0,
+        goal_filter: float | None = None,
     ) -> OrientationRunner: ...
 
 @final
@@ -442,8 +461,29 @@ class CartesianOrientationView:
 
 @final
 class CartesianRunner:
-    def step(self, dt: float) -> None: ...
-    def step_into(self, dt: float, out: _F) -> None: ...
+    def step(
+        self,
+        dt: float,
+        y: ArrayLike | None = None,
+        yd: ArrayLike | None = None,
+        q: ArrayLike | None = None,
+        omega: ArrayLike | None = None,
+        actual: ArrayLike | None = None,
+        actual_q: ArrayLike | None = None,
+        coupling: ArrayLike | None = None,
+    ) -> None: ...
+    def step_into(
+        self,
+        dt: float,
+        out: _F,
+        y: ArrayLike | None = None,
+        yd: ArrayLike | None = None,
+        q: ArrayLike | None = None,
+        omega: ArrayLike | None = None,
+        actual: ArrayLike | None = None,
+        actual_q: ArrayLike | None = None,
+        coupling: ArrayLike | None = None,
+    ) -> None: ...
     def set_goal(self, goal: ArrayLike, q_goal: ArrayLike) -> None: ...
     @property
     def position(self) -> CartesianPositionView: ...
@@ -453,6 +493,10 @@ class CartesianRunner:
     def goal(self) -> _F: ...
     @property
     def q_goal(self) -> _F: ...
+    @property
+    def current_goal(self) -> _F: ...
+    @property
+    def current_q_goal(self) -> _F: ...
     @property
     def tau(self) -> float: ...
     @property
@@ -520,6 +564,7 @@ class CartesianEngine:
         integrator: str,
         initial_velocity: str,
         branch: str,
+        obstacles: _Obstacles | None = None,
     ) -> tuple[_F, _F, _F, _F, _F, _F, _F, _F, _F]: ...
     def start(
         self,
@@ -533,4 +578,7 @@ class CartesianEngine:
         integrator: str,
         initial_velocity: str,
         branch: str,
+        phase_stop: float = 0.0,
+        goal_filter: float | None = None,
+        obstacles: _Obstacles | None = None,
     ) -> CartesianRunner: ...

@@ -775,11 +775,21 @@ class OrientationDMP(_DMPBase):
         integrator: str = "euler",
         initial_velocity: str = "zero",
         branch: str = "demo",
+        phase_stop: float = 0.0,
+        goal_filter: float | None = None,
     ) -> Any:
         """A runner for a control loop: ``step(dt)``, ``quat``, ``omega``, ``omega_dot``,
         ``error``, ``phase``, ``t``, ``step_into(dt, out)`` with a (11,) buffer
         (``quat, omega, omega_dot, phase``) and ``set_goal(q_goal)`` keeping Q and omega
-        continuous (math.md §7)."""
+        continuous (math.md §7).
+
+        Closed loop (docs/math.md §11): ``step(dt, q=None, omega=None, actual_q=None,
+        coupling=None)`` (and ``step_into(dt, out, ...)``): the measured orientation ``q``
+        (4,) ``w, x, y, z`` and angular velocity ``omega`` (3,) the step starts from; the
+        robot's ``actual_q`` (4,), whose angle to the DMP's orientation drives phase stopping;
+        a ``coupling`` (3,) added to the error system's ``τż`` (``e_Q = 2 log(Q_g' ⊗ Q̄)``).
+        ``phase_stop`` and ``goal_filter`` as for :meth:`DMP.start`; the filtered goal turns
+        toward the commanded one along the geodesic (``run.current_goal``)."""
         tau_, integ, iv = self._start_options(tau, integrator, initial_velocity)
         return self._engine.start(
             v.as_quat(q_start, "q_start"),
@@ -789,6 +799,8 @@ class OrientationDMP(_DMPBase):
             integ,
             iv,
             v.option(branch, "branch", BRANCHES),
+            phase_stop=v.non_negative(phase_stop, "phase_stop"),
+            goal_filter=v.optional_positive(goal_filter, "goal_filter"),
         )
 
 
@@ -904,6 +916,7 @@ class CartesianDMP(_DMPBase):
         duration: float | None = None,
         initial_velocity: str = "zero",
         branch: str = "demo",
+        obstacles: Any = None,
     ) -> CartesianTrajectory:
         """Execute a pose motion (math.md §7).
 
@@ -911,6 +924,8 @@ class CartesianDMP(_DMPBase):
         ----------
         start, goal : array_like, shape (3,)
         q_start, q_goal : array_like, shape (4,), ``w, x, y, z``
+        obstacles : Obstacles or array_like (M, 3), optional
+            Point obstacles the position steers around (docs/math.md §11).
 
         Returns
         -------
@@ -933,6 +948,7 @@ class CartesianDMP(_DMPBase):
             integ,
             iv,
             v.option(branch, "branch", BRANCHES),
+            obstacles=obstacle_arg(obstacles),
         )
         return CartesianTrajectory(*out)
 
@@ -948,10 +964,21 @@ class CartesianDMP(_DMPBase):
         integrator: str = "euler",
         initial_velocity: str = "zero",
         branch: str = "demo",
+        phase_stop: float = 0.0,
+        goal_filter: float | None = None,
+        obstacles: Any = None,
     ) -> Any:
         """A runner stepping both parts: ``step(dt)``, every property of the position and
         orientation runners, ``step_into(dt, out)`` with a (20,) buffer
-        (``pos, vel, acc, quat, omega, omega_dot, phase``), ``set_goal(goal, q_goal)``."""
+        (``pos, vel, acc, quat, omega, omega_dot, phase``), ``set_goal(goal, q_goal)``.
+
+        Closed loop (docs/math.md §11): ``step(dt, y=None, yd=None, q=None, omega=None,
+        actual=None, actual_q=None, coupling=None)`` (and ``step_into``) takes each part's
+        measured state and the robot's actual pose; ``coupling`` (6,) is the position's term
+        then the orientation error system's. Phase stopping acts on the one phase by
+        ``1 + α_px(‖actual − y‖² + θ²)``, ``θ`` the angle (rad) between ``actual_q`` and the
+        DMP's orientation (metres and radians weigh alike: scale ``phase_stop`` to the task).
+        ``goal_filter`` filters both goals; ``obstacles`` steer the position."""
         tau_, integ, iv = self._start_options(tau, integrator, initial_velocity)
         pr, orr = _pair(rotation)
         return self._engine.start(
@@ -965,4 +992,7 @@ class CartesianDMP(_DMPBase):
             integ,
             iv,
             v.option(branch, "branch", BRANCHES),
+            phase_stop=v.non_negative(phase_stop, "phase_stop"),
+            goal_filter=v.optional_positive(goal_filter, "goal_filter"),
+            obstacles=obstacle_arg(obstacles),
         )

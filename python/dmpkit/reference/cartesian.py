@@ -13,6 +13,7 @@ from dmpkit._errors import DMPError
 
 from . import _checks
 from ._engine import check_dt, check_duration, check_out, check_tau, check_time
+from .closed_loop import rotation_angle
 from .orientation import OrientationEngine, OrientationRunner
 from .position import PositionEngine, PositionRunner
 
@@ -134,8 +135,9 @@ class CartesianEngine:
         integrator="rk4",
         initial_velocity="zero",
         branch="demo",
+        obstacles=None,
     ):
-        """Both rollouts on one grid (math.md §7).
+        """Both rollouts on one grid (math.md §7; obstacles for the position, math.md §11).
 
         Returns
         -------
@@ -154,7 +156,7 @@ class CartesianEngine:
         # position 9 and orientation 13 values per sample; time and phase for each part
         _checks.output_memory(1, k_steps + 1, 22, 4)
         t, pos, vel, acc, ph = self._position.rollout(
-            start, goal, dt, tau, duration, pos_rotation, integrator, initial_velocity
+            start, goal, dt, tau, duration, pos_rotation, integrator, initial_velocity, obstacles
         )
         _, quat, omega, omega_dot, _, error = self._orientation.rollout(
             q_start, q_goal, dt, tau, duration, ori_rotation, integrator, initial_velocity, branch
@@ -173,12 +175,34 @@ class CartesianEngine:
         integrator="rk4",
         initial_velocity="zero",
         branch="demo",
+        phase_stop=0.0,
+        goal_filter=None,
+        obstacles=None,
     ) -> CartesianRunner:
-        """A :class:`CartesianRunner` at the math.md §7 start state."""
+        """A :class:`CartesianRunner` at the math.md §7 start state (closed-loop options of
+        math.md §11 for both parts; obstacles for the position)."""
         self._check_fitted()
-        pos = self._position.start(start, goal, tau, pos_rotation, integrator, initial_velocity)
+        pos = self._position.start(
+            start,
+            goal,
+            tau,
+            pos_rotation,
+            integrator,
+            initial_velocity,
+            phase_stop,
+            goal_filter,
+            obstacles,
+        )
         ori = self._orientation.start(
-            q_start, q_goal, tau, ori_rotation, integrator, initial_velocity, branch
+            q_start,
+            q_goal,
+            tau,
+            ori_rotation,
+            integrator,
+            initial_velocity,
+            branch,
+            phase_stop,
+            goal_filter,
         )
         return CartesianRunner(pos, ori)
 
@@ -190,23 +214,57 @@ class CartesianRunner:
         self._pos = position
         self._ori = orientation
 
-    def step(self, dt) -> None:
-        """Advance both parts by ``dt > 0``."""
+    def step(
+        self, dt, y=None, yd=None, q=None, omega=None, actual=None, actual_q=None, coupling=None
+    ) -> None:
+        """Advance both parts by ``dt > 0``, in a closed loop when given (math.md §11): each
+        part's measured state and coupling (``coupling`` (6,): position, then orientation);
+        phase stopping on the one phase by ``1 + α_px(‖ỹ − y‖² + θ²)``."""
+        for name, val, n in (("y", y, 3), ("yd", yd, 3), ("actual", actual, 3)):
+            if val is not None:
+                _checks.as_array(name, val, (n,))
+        for name, val in (("q", q), ("actual_q", actual_q)):
+            if val is not None:
+                _checks.as_quaternion(name, val)
+        if omega is not None:
+            _checks.as_array("omega", omega, (3,))
+        c = None if coupling is None else _checks.as_array("coupling", coupling, (6,))
         dt = check_dt(dt)
-        saved = self._pos._y, self._pos._z, self._pos._x, self._pos._t
-        self._pos.step(dt)
+        error2 = None
+        if actual is not None or actual_q is not None:
+            error2 = 0.0
+            if actual is not None:
+                d = np.asarray(actual, float) - (self._pos._y if y is None else np.asarray(y))
+                error2 += float(d @ d)
+            if actual_q is not None:
+                own = self._ori.quat if q is None else _checks.as_quaternion("q", q)
+                angle = rotation_angle(_checks.as_quaternion("actual_q", actual_q), own)
+                error2 += angle * angle
+        saved = dict(self._pos.__dict__)
+        self._pos.step(dt, y, yd, None, None if c is None else c[:3], _stop_error2=error2)
         try:
-            self._ori.step(dt)
+            self._ori.step(dt, q, omega, None, None if c is None else c[3:], _stop_error2=error2)
         except DMPError:
             # both parts step or neither
-            self._pos._y, self._pos._z, self._pos._x, self._pos._t = saved
+            self._pos.__dict__.update(saved)
             raise
 
-    def step_into(self, dt, out) -> None:
+    def step_into(
+        self,
+        dt,
+        out,
+        y=None,
+        yd=None,
+        q=None,
+        omega=None,
+        actual=None,
+        actual_q=None,
+        coupling=None,
+    ) -> None:
         """:meth:`step`, then write ``pos (3), vel (3), acc (3), quat (4), omega (3),
         omega_dot (3), phase (1)`` into ``out (20,)``."""
         check_out(out, 20)
-        self.step(dt)
+        self.step(dt, y, yd, q, omega, actual, actual_q, coupling)
         out[0:3] = self.pos
         out[3:6] = self.vel
         out[6:9] = self.acc
@@ -216,11 +274,12 @@ class CartesianRunner:
         out[19] = self.phase
 
     def set_goal(self, goal, q_goal) -> None:
-        """Change both goals (math.md §7 "Goal change"); nothing changes if either is refused."""
-        pos_prepared = self._pos._prepare_goal(goal)
-        ori_prepared = self._ori._prepare_goal(q_goal)
-        self._pos._apply_goal(pos_prepared)
-        self._ori._apply_goal(ori_prepared)
+        """Change both goals (math.md §7 "Goal change"; with a goal filter the commanded ones,
+        math.md §11); nothing changes if either is refused."""
+        self._pos._prepare_goal(goal)  # each raises if refused, before anything changes
+        self._ori._prepare_goal(q_goal)
+        self._pos.set_goal(goal)
+        self._ori.set_goal(q_goal)
 
     @property
     def pos(self) -> np.ndarray:
@@ -265,8 +324,18 @@ class CartesianRunner:
 
     @property
     def q_goal(self) -> np.ndarray:
-        """The orientation goal ``Q_g'``, shape (4,)."""
+        """The commanded orientation goal (``Q_g'`` without a goal filter), shape (4,)."""
         return self._ori.goal
+
+    @property
+    def current_goal(self) -> np.ndarray:
+        """The position goal in use (the filtered one with a goal filter), shape (3,)."""
+        return self._pos.current_goal
+
+    @property
+    def current_q_goal(self) -> np.ndarray:
+        """The orientation goal in use, ``Q_g'``, shape (4,)."""
+        return self._ori.current_goal
 
     @property
     def tau(self) -> float:

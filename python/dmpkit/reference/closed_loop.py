@@ -17,6 +17,7 @@ __all__ = [
     "fed_velocity",
     "filtered_goal",
     "obstacle_coupling",
+    "rotation_angle",
     "stopped_alpha_x",
 ]
 
@@ -83,3 +84,11 @@ def filtered_goal(g: np.ndarray, g_cmd: np.ndarray, alpha_g: float, dt: float, t
     """``τġ = α_g(g_cmd − g)`` over ``dt``, exactly: ``g_cmd + (g − g_cmd) e^{−α_g dt/τ}``."""
     decay = math.exp(-alpha_g * dt / tau)
     return g_cmd + decay * g - decay * g_cmd
+
+
+def rotation_angle(a: np.ndarray, b: np.ndarray) -> float:
+    """The angle in ``[0, π]`` of the rotation between unit quaternions ``a`` and ``b`` (either
+    sign): ``2 atan2(‖v‖, |w|)`` of ``a ⊗ b̄``."""
+    w = a[0] * b[0] + a[1:] @ b[1:]  # scalar part of a ⊗ b̄
+    v = b[0] * a[1:] - a[0] * b[1:] - np.cross(a[1:], b[1:])
+    return 2.0 * math.atan2(float(np.linalg.norm(v)), abs(float(w)))

@@ -28,6 +28,7 @@ from ._engine import (
     tau_demo_value,
 )
 from .basis import centers, forcing_term, phase, widths
+from .closed_loop import check_loop_options, fed_velocity, rotation_angle, stopped_alpha_x
 from .integrate import step as integrate_step
 from .position import fit_phase_grid
 from .rotation import demo_plane_normal, scaling_rotation
@@ -289,6 +290,8 @@ class OrientationEngine(EngineBase):
         integrator="rk4",
         initial_velocity="zero",
         branch="demo",
+        phase_stop=0.0,
+        goal_filter=None,
     ) -> OrientationRunner:
         """An :class:`OrientationRunner` at the math.md §7 start state."""
         fit = self._fitted()
@@ -301,6 +304,8 @@ class OrientationEngine(EngineBase):
             _checks.integrator(integrator),
             _checks.initial_velocity(initial_velocity),
             _checks.branch(branch),
+            phase_stop,
+            goal_filter,
         )
 
 
@@ -332,10 +337,24 @@ class OrientationRunner:
     """
 
     def __init__(
-        self, engine, q_start, q_goal, tau, rotation, integrator, initial_velocity, branch
+        self,
+        engine,
+        q_start,
+        q_goal,
+        tau,
+        rotation,
+        integrator,
+        initial_velocity,
+        branch,
+        phase_stop=0.0,
+        goal_filter=None,
     ):
         self._engine = engine
         self._fit = engine._fitted()  # a snapshot: refitting the engine does not affect a runner
+        self._phase_stop, self._goal_filter, _ = check_loop_options(
+            phase_stop, goal_filter, None, 3
+        )
+        self._c = np.zeros(3)  # the coupling held over the last step (math.md §11)
         self._rotation = rotation
         self._branch = branch
         self._tau = tau
@@ -343,6 +362,7 @@ class OrientationRunner:
         self._integrator = integrator
         self._law = _OrientationLaw(engine, self._fit, q_start, q_goal, rotation, branch)
         self._qg_prime = self._law.qg_prime
+        self._goal_cmd = self._qg_prime.copy()
         self._e = self._law.e0.copy()
         self._z = self._law.initial_z(initial_velocity)
         self._x = 1.0
@@ -355,22 +375,82 @@ class OrientationRunner:
             _checks.stable_step(eng.alpha_z, eng.beta_z, self._integrator, dt, self._tau)
             self._stable_dt = dt
 
-    def step(self, dt) -> None:
-        """Advance the state by ``dt > 0`` with the selected integrator."""
+    def step(self, dt, q=None, omega=None, actual_q=None, coupling=None, _stop_error2=None):
+        """Advance the state by ``dt > 0`` with the selected integrator (math.md §7), in a
+        closed loop when given (math.md §11): from the measured ``q`` (on the branch of ``e_Q``
+        nearest the runner's) and ``omega``; with phase stopping by the angle to ``actual_q``;
+        with ``coupling`` added to the error system's ``τż``; then the filtered goal turns
+        toward the commanded one along the geodesic."""
+        own_q = self.quat
+        qm = None
+        if q is not None:
+            raw = _checks.as_array("q", q, (4,))
+            if not np.array_equal(raw, own_q):
+                qm = _checks.as_quaternion("q", raw)
+        w = None if omega is None else _checks.as_array("omega", omega, (3,))
+        act = None if actual_q is None else _checks.as_quaternion("actual_q", actual_q)
+        c = np.zeros(3) if coupling is None else _checks.as_array("coupling", coupling, (3,))
         dt = check_dt(dt)
         self._check_stable(dt)
-        e, z, x = integrate_step(
-            self._law.rhs, self._e, self._z, self._x, dt, self._tau, self._alpha_x, self._integrator
-        )
-        _checks.finite_state(self._law.rhs, e, z, x)
-        self._e, self._z, self._x = e, z, x
-        self._t += dt
+        e0 = self._e if qm is None else self._measured_error(qm)
+        z0 = self._z
+        if w is not None and (qm is not None or not np.array_equal(w, self.omega)):
+            z0 = fed_velocity(self._z, -(jl_inv(-e0) @ w), self._tau)
+        alpha_x = self._alpha_x
+        if _stop_error2 is not None:
+            alpha_x = stopped_alpha_x(alpha_x, self._phase_stop, _stop_error2)
+        elif self._phase_stop > 0.0 and act is not None:
+            angle = rotation_angle(act, own_q if qm is None else qm)
+            alpha_x = stopped_alpha_x(alpha_x, self._phase_stop, angle * angle)
+        goal_next = self._next_goal(dt)
+        law = self._law
 
-    def step_into(self, dt, out) -> None:
+        def rhs(ee, zz, xx):
+            return law.rhs(ee, zz, xx) + c
+
+        e, z, x = integrate_step(rhs, e0, z0, self._x, dt, self._tau, alpha_x, self._integrator)
+        _checks.finite_state(rhs, e, z, x)
+        saved = dict(self.__dict__)
+        self._e, self._z, self._x, self._c = e, z, x, c
+        self._t += dt
+        if goal_next is not None:
+            try:
+                self._apply_goal(self._prepare_goal(goal_next))
+            except DMPError:
+                self.__dict__.update(saved)
+                raise
+
+    def _measured_error(self, q: np.ndarray) -> np.ndarray:
+        """``e_Q = 2 log(Q_g' ⊗ q̄)`` lifted to ``(θ + 2πm)u`` nearest the current ``e_Q``."""
+        r = 2.0 * quat_log(quat_mul(self._qg_prime, quat_conj(q)))
+        theta = float(np.linalg.norm(r))
+        if theta == 0.0:
+            return r
+        u = r / theta
+        m = math.floor((float(u @ self._e) - theta) / (2.0 * math.pi) + 0.5)
+        return u * (theta + 2.0 * math.pi * m)
+
+    def _next_goal(self, dt: float):
+        """With a goal filter, the goal of the next step: ``exp(s log(σ g_c ⊗ ḡ)) ⊗ g`` with
+        ``s = 1 − e^{−α_g dt/τ}`` (the geodesic, math.md §11); None when there is nothing to do."""
+        if self._goal_filter is None:
+            return None
+        g, gc = self._qg_prime, self._goal_cmd
+        if np.array_equal(g, gc) or np.array_equal(g, -gc):
+            return None
+        p = quat_mul(gc, quat_conj(g))
+        if p[0] < 0.0:
+            p = -p
+        s = 1.0 - math.exp(-self._goal_filter * dt / self._tau)
+        return quat_mul(quat_exp(s * quat_log(p)), g)
+
+    def step_into(
+        self, dt, out, q=None, omega=None, actual_q=None, coupling=None, _stop_error2=None
+    ) -> None:
         """:meth:`step`, then write ``quat (4), omega (3), omega_dot (3), phase (1)`` into
         ``out (11,)``."""
         check_out(out, 11)
-        self.step(dt)
+        self.step(dt, q, omega, actual_q, coupling, _stop_error2)
         out[0:4] = self.quat
         out[4:7] = self.omega
         out[7:10] = self.omega_dot
@@ -388,7 +468,10 @@ class OrientationRunner:
         qg_prime = sigma * law.qg
         e = 2.0 * quat_log(sigma * p)
         z = -self._tau * (jl_inv(-e) @ omega_now)
-        _checks.finite_state(law.rhs, e, z, self._x, _checks.OVERFLOW_AT_GOAL)
+        c = self._c
+        _checks.finite_state(
+            lambda ee, zz, xx: law.rhs(ee, zz, xx) + c, e, z, self._x, _checks.OVERFLOW_AT_GOAL
+        )
         return law, qg_prime, e, z
 
     def _apply_goal(self, prepared) -> None:
@@ -400,9 +483,15 @@ class OrientationRunner:
         ``s_g``, ``R_g``, ``e_Q,0`` are recomputed as a fresh start from the original ``Q₀`` to
         the new goal (math.md §7 branch rule); the state is re-expressed: ``P = Q_g,new ⊗ Q̄(t)``,
         ``σ`` makes ``P``'s scalar part >= 0, ``Q_g' ← σ Q_g,new``, ``e_Q ← 2 log(σP)``,
-        ``z ← −τ J_l⁻¹(−e_Q) ω``.
+        ``z ← −τ J_l⁻¹(−e_Q) ω``. With a goal filter (math.md §11) only the commanded goal
+        changes; the goal in use follows it step by step.
         """
-        self._apply_goal(self._prepare_goal(q_goal))
+        prepared = self._prepare_goal(q_goal)
+        if self._goal_filter is None:
+            self._apply_goal(prepared)
+            self._goal_cmd = self._qg_prime.copy()
+        else:
+            self._goal_cmd = prepared[0].qg.copy()
 
     @property
     def quat(self) -> np.ndarray:
@@ -417,7 +506,7 @@ class OrientationRunner:
     @property
     def omega_dot(self) -> np.ndarray:
         """``ω̇`` of math.md §1 with ``φ = −e_Q``, ``φ̇ = −z/τ``, ``φ̈ = −r/τ²``, shape (3,)."""
-        r = self._law.rhs(self._e, self._z, self._x)
+        r = self._law.rhs(self._e, self._z, self._x) + self._c
         return omega_dot_from(-self._e, -self._z / self._tau, -r / self._tau**2)
 
     @property
@@ -435,7 +524,13 @@ class OrientationRunner:
 
     @property
     def goal(self) -> np.ndarray:
-        """The goal in the sign used for the output, ``Q_g'``, shape (4,), ``w, x, y, z``."""
+        """The commanded goal (in the output's sign ``Q_g'`` without a goal filter), shape
+        (4,), ``w, x, y, z``."""
+        return self._goal_cmd.copy()
+
+    @property
+    def current_goal(self) -> np.ndarray:
+        """The goal in use now, ``Q_g'`` (the filtered one with a goal filter), shape (4,)."""
         return self._qg_prime.copy()
 
     @property

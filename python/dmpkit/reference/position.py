@@ -377,7 +377,7 @@ class PositionRunner:
             _checks.stable_step(eng.alpha_z, eng.beta_z, self._integrator, dt, self._tau)
             self._stable_dt = dt
 
-    def step(self, dt, y=None, yd=None, actual=None, coupling=None) -> None:
+    def step(self, dt, y=None, yd=None, actual=None, coupling=None, _stop_error2=None) -> None:
         """Advance the state by ``dt > 0`` with the selected integrator (math.md §7), in a
         closed loop when given (math.md §11): from the measured ``y``, ``yd``; with phase
         stopping driven by ``actual``; with ``coupling`` (and the obstacles') added to ``τż``,
@@ -398,7 +398,9 @@ class PositionRunner:
         if self._obstacles is not None:
             c = c + obstacle_coupling(y0, z0, self._obstacles)
         alpha_x = self._alpha_x
-        if self._phase_stop > 0.0 and vecs["actual"] is not None:
+        if _stop_error2 is not None:  # a Cartesian runner's error of both parts
+            alpha_x = stopped_alpha_x(alpha_x, self._phase_stop, _stop_error2)
+        elif self._phase_stop > 0.0 and vecs["actual"] is not None:
             err = vecs["actual"] - y0
             alpha_x = stopped_alpha_x(alpha_x, self._phase_stop, float(err @ err))
         law = self._law

@@ -1,17 +1,21 @@
 //! Cartesian DMPs: a position and an orientation system sharing one phase, one τ and one time
 //! grid (the paper's setting).
 
-use nalgebra::Vector3;
+use nalgebra::{Vector3, U3};
 
+use crate::basis::decay_phase;
+use crate::closed_loop::{check_vector, Feedback};
 use crate::config::DmpConfig;
 use crate::error::{DmpError, Result};
 use crate::execution::{check_finite_output, check_output_memory, grid, write_point};
+use crate::formulation::Law;
 use crate::interrupt::Ticker;
 use crate::memory;
 use crate::options::{ExecOptions, Integrator};
 use crate::orientation::{OrientationDmp, OrientationRunner, OrientationTrajectory};
 use crate::point::{PositionDmp, PositionRunner, Trajectory};
 use crate::rotation::RotationSpec;
+use crate::so3::Quat;
 use crate::system::{check_fit_memory, overflow_in_step};
 
 /// Above this many demonstration samples the two parts are fitted one after the other on the
@@ -139,12 +143,15 @@ impl CartesianDmp {
         };
         let mut o = OrientationTrajectory::zeros(n, 1, dt, true)?;
         let mut ticker = Ticker::new();
+        let factors = fit.sys.decay_factors(dt, tau);
+        let coupled = opts.obstacles.is_some();
+        let fb = CartesianFeedback::default();
         for k in 0..n {
             let (ps, os) = (&run.position.exec.state, &run.orientation.exec.state);
             write_point(ps, tau, k, &mut p.pos, &mut p.vel, &mut p.acc);
             crate::orientation::write_sample(
                 os,
-                run.orientation.goal,
+                run.orientation.goal_now,
                 tau,
                 k,
                 &mut o.quat,
@@ -155,7 +162,12 @@ impl CartesianDmp {
             p.phase[k] = ps.x;
             if k < steps {
                 ticker.tick(k)?;
-                step_pair(&mut run, dt);
+                if coupled {
+                    // the obstacles' coupling, as a runner stepped with them (math.md §11)
+                    run.step_with(dt, &fb)?;
+                } else {
+                    step_pair(&mut run, dt, factors);
+                }
             }
         }
         o.phase.copy_from_slice(&p.phase);
@@ -186,6 +198,7 @@ impl CartesianDmp {
         self.check_fitted()?;
         let o_opts = ExecOptions {
             rotation: ori_rotation.clone(),
+            obstacles: None,
             ..opts.clone()
         };
         Ok(CartesianRunner {
@@ -199,11 +212,11 @@ impl CartesianDmp {
 /// two weight sets (the bases are identical: same parameters, same demo time stamps). Gives the
 /// same values as stepping the two runners separately.
 #[inline]
-fn step_pair(run: &mut CartesianRunner, dt: f64) {
+fn step_pair(run: &mut CartesianRunner, dt: f64, (full, half): (f64, f64)) {
     let (p, o) = (&mut run.position.exec, &mut run.orientation.exec);
     let (ps, os) = (&p.sys, &o.sys);
     let tau = p.tau;
-    let (x1, xh) = ps.step_phases(p.state.x, dt, tau);
+    let (x1, xh) = (decay_phase(p.state.x, full), decay_phase(p.state.x, half));
     let mut hint = p.state.hint;
     if p.integrator == Integrator::Rk4 {
         ps.basis.forcing_pair_into(
@@ -258,6 +271,15 @@ impl CartesianRunner {
     /// the state is unchanged.
     #[inline]
     pub fn step(&mut self, dt: f64) -> Result<()> {
+        let (p, o) = (&self.position, &self.orientation);
+        if p.obstacles.is_some()
+            || p.goal_filter.is_some()
+            || o.goal_filter.is_some()
+            || p.exec.scratch.coupled
+            || o.exec.scratch.coupled
+        {
+            return self.step_with(dt, &CartesianFeedback::default());
+        }
         self.position.exec.check_dt(dt)?;
         // 3-D states are plain values: copying them does not allocate
         let (p, o) = (
@@ -265,7 +287,12 @@ impl CartesianRunner {
             self.orientation.exec.state.clone(),
         );
         let time = self.position.exec.time;
-        step_pair(self, dt);
+        let factors = self
+            .position
+            .exec
+            .sys
+            .decay_factors(dt, self.position.exec.tau);
+        step_pair(self, dt, factors);
         if self.position.exec.state.is_finite() && self.orientation.exec.state.is_finite() {
             return Ok(());
         }
@@ -274,6 +301,84 @@ impl CartesianRunner {
         self.position.exec.time = time;
         self.orientation.exec.time = time;
         Err(overflow_in_step())
+    }
+
+    /// One step of both parts in a closed loop (math.md §11): each part's measured state,
+    /// coupling (`coupling`: 6 values, position then orientation) and goal filter as in
+    /// [`crate::Runner::step_with`] and [`OrientationRunner::step_with`]; phase stopping on the
+    /// one phase by `1 + α_px(‖ỹ − y‖² + θ²)`, `θ` the angle to the actual orientation. On error
+    /// nothing changes.
+    ///
+    /// # Errors
+    /// `InvalidInput` naming the refused input; those of [`CartesianRunner::step`].
+    pub fn step_with(&mut self, dt: f64, fb: &CartesianFeedback<'_>) -> Result<()> {
+        if let Some(a) = fb.actual {
+            check_vector(a, 3, "actual")?;
+        }
+        if let Some(c) = fb.coupling {
+            check_vector(c, 6, "coupling")?;
+        }
+        let (pc, oc) = match fb.coupling {
+            Some(c) => (Some(&c[..3]), Some(&c[3..])),
+            None => (None, None),
+        };
+        let fed = self.orientation.feedback(fb.q, fb.omega, fb.actual_q, oc)?;
+        let pfb = Feedback {
+            y: fb.y,
+            yd: fb.yd,
+            stop_error2: 0.0,
+            coupling: pc,
+        };
+        self.position.exec.check_feedback(&pfb)?;
+        self.position.exec.check_dt(dt)?;
+        let p_next = self.position.next_goal(dt)?;
+        let o_next = self.orientation.next_goal(dt);
+        let error2 = self.position.stop_error2(fb.y, fb.actual) + fed.angle2;
+        let ofb = Feedback {
+            y: fed.e.as_ref().map(|v| v.as_slice()),
+            yd: fed.e_dot.as_ref().map(|v| v.as_slice()),
+            stop_error2: 0.0,
+            coupling: oc,
+        };
+        let obstacles = self.position.obstacles.clone();
+        self.position.exec.prepare_fed(&pfb, obstacles.as_deref());
+        self.orientation.exec.prepare_fed(&ofb, None);
+        let factors = self.position.exec.stop_factors(dt, error2);
+        step_pair(self, dt, factors);
+        let finite =
+            self.position.exec.state.is_finite() && self.orientation.exec.state.is_finite();
+        let goals = if finite {
+            self.apply_goals(p_next, o_next)
+        } else {
+            Err(overflow_in_step())
+        };
+        if let Err(e) = goals {
+            self.position.exec.undo_step();
+            self.orientation.exec.undo_step();
+            return Err(e);
+        }
+        Ok(())
+    }
+
+    /// The filtered goals of the next step, both or neither.
+    fn apply_goals(
+        &mut self,
+        p_next: Option<(Vector3<f64>, Law<U3>)>,
+        o_next: Option<Quat>,
+    ) -> Result<()> {
+        // 3-D laws are plain values: keeping a copy does not allocate
+        let p_saved = (self.position.exec.law.clone(), self.position.goal_now);
+        if let Some((g, law)) = p_next {
+            self.position.exec.set_law(law, None)?;
+            self.position.goal_now = g;
+        }
+        if let Some(g) = o_next {
+            if let Err(e) = self.orientation.change_goal(g) {
+                (self.position.exec.law, self.position.goal_now) = p_saved;
+                return Err(e);
+            }
+        }
+        Ok(())
     }
 
     /// Changes both goals; on error nothing changes.
@@ -303,4 +408,23 @@ impl CartesianRunner {
     pub fn pos(&self) -> Vector3<f64> {
         *self.position.pos()
     }
+}
+
+/// What a control loop hands one step of a Cartesian runner (math.md §11); every field optional.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct CartesianFeedback<'a> {
+    /// Measured position (3).
+    pub y: Option<&'a [f64]>,
+    /// Measured velocity (3).
+    pub yd: Option<&'a [f64]>,
+    /// Measured orientation `w, x, y, z`.
+    pub q: Option<[f64; 4]>,
+    /// Measured angular velocity (world frame).
+    pub omega: Option<[f64; 3]>,
+    /// The robot's actual position (phase stopping).
+    pub actual: Option<&'a [f64]>,
+    /// The robot's actual orientation (phase stopping).
+    pub actual_q: Option<[f64; 4]>,
+    /// Coupling terms (6): position's `τż`, then the orientation error system's.
+    pub coupling: Option<&'a [f64]>,
 }

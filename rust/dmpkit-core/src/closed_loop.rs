@@ -163,13 +163,41 @@ where
         fb: &Feedback<'_>,
         obstacles: Option<&Obstacles>,
     ) -> Result<()> {
+        self.check_feedback(fb)?;
+        self.check_dt(dt)?;
+        self.prepare_fed(fb, obstacles);
+        let factors = self.stop_factors(dt, fb.stop_error2);
+        self.sys.step_decaying(
+            &self.law,
+            self.integrator,
+            &mut self.state,
+            &mut self.scratch,
+            dt,
+            self.tau,
+            factors,
+        );
+        if !self.state.is_finite() {
+            self.undo_step();
+            return Err(crate::system::overflow_in_step());
+        }
+        self.time += dt;
+        Ok(())
+    }
+
+    /// `fb`'s vectors have the system's dimension and are finite.
+    pub(crate) fn check_feedback(&self, fb: &Feedback<'_>) -> Result<()> {
         let d = self.state.y.len();
         for (v, name) in [(fb.y, "y"), (fb.yd, "yd"), (fb.coupling, "coupling")] {
             if let Some(v) = v {
                 check_vector(v, d, name)?;
             }
         }
-        self.check_dt(dt)?;
+        Ok(())
+    }
+
+    /// Saves the state (for [`Execution::undo_step`]) and applies `fb` (checked) to it: the
+    /// measured state, the coupling held over the coming step, the cached right-hand side.
+    pub(crate) fn prepare_fed(&mut self, fb: &Feedback<'_>, obstacles: Option<&Obstacles>) {
         let (state, scratch) = (&mut self.state, &mut self.scratch);
         self.saved.assign(state);
         let was_coupled = scratch.coupled;
@@ -212,32 +240,20 @@ where
         if dirty {
             self.sys.refresh_coupled(&self.law, state, scratch);
         }
-        let factors = if self.phase_stop > 0.0 && fb.stop_error2 > 0.0 {
-            let alpha = self.sys.alpha_x / (1.0 + self.phase_stop * fb.stop_error2);
+    }
+
+    /// The phase's decay factors over `dt` and `dt/2` with phase stopping at the squared
+    /// tracking error `error2` (math.md §11; the open-loop factors when off).
+    pub(crate) fn stop_factors(&self, dt: f64, error2: f64) -> (f64, f64) {
+        if self.phase_stop > 0.0 && error2 > 0.0 {
+            let alpha = self.sys.alpha_x / (1.0 + self.phase_stop * error2);
             (
                 phase_decay(alpha, dt, self.tau),
                 phase_decay(alpha, 0.5 * dt, self.tau),
             )
         } else {
             self.sys.decay_factors(dt, self.tau)
-        };
-        self.sys.step_decaying(
-            &self.law,
-            self.integrator,
-            state,
-            scratch,
-            dt,
-            self.tau,
-            factors,
-        );
-        if !state.is_finite() {
-            state.assign(&self.saved);
-            scratch.coupling.copy_from(&self.saved_coupling);
-            scratch.coupled = was_coupled;
-            return Err(crate::system::overflow_in_step());
         }
-        self.time += dt;
-        Ok(())
     }
 
     /// Takes back the last [`Execution::step_fed`] (its state, coupling and time), when what

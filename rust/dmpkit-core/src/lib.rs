@@ -60,7 +60,7 @@ mod system;
 mod train;
 
 pub use basis::{decay_phase, phase_decay, Basis};
-pub use cartesian::{CartesianDmp, CartesianRunner};
+pub use cartesian::{CartesianDmp, CartesianFeedback, CartesianRunner};
 pub use closed_loop::{Feedback, Obstacles};
 pub use config::{DmpConfig, DmpConfigBuilder, Gains};
 pub use error::{DmpError, Result};

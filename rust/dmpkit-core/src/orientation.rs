@@ -6,7 +6,8 @@ use std::sync::Arc;
 use nalgebra::{Vector3, U3};
 use rayon::prelude::*;
 
-use crate::config::{check_times, DmpConfig};
+use crate::closed_loop::Feedback;
+use crate::config::{check_positive, check_times, DmpConfig};
 use crate::error::{DmpError, Result};
 use crate::execution::{
     batch_plan, check_finite_output, check_output_memory, grid, phase_grid, Execution,
@@ -472,14 +473,24 @@ impl OrientationDmp {
     ) -> Result<OrientationRunner> {
         let fit = self.require_fit()?;
         let tau = opts.tau_or(fit.sys.tau_demo)?;
-        let (q0, goal, exec) = self.prepare(q0, qg, tau, opts)?;
+        opts.check_loop(3)?;
+        if opts.obstacles.is_some() {
+            return Err(DmpError::InvalidInput {
+                name: "obstacles",
+                reason: "obstacle avoidance steers a position; an orientation DMP has none".into(),
+            });
+        }
+        let (q0, goal, mut exec) = self.prepare(q0, qg, tau, opts)?;
+        exec.phase_stop = opts.phase_stop;
         Ok(OrientationRunner {
             fit: Arc::clone(fit),
             exec,
             start: q0,
+            goal_now: goal,
             goal,
             rotation: opts.rotation.clone(),
             branch: opts.branch,
+            goal_filter: opts.goal_filter,
         })
     }
 }
@@ -490,9 +501,13 @@ pub struct OrientationRunner {
     pub(crate) fit: Arc<OrientationFit>,
     pub(crate) exec: Execution<U3>,
     pub(crate) start: Quat,
+    /// The goal in use, in the sign of the output (`Q_g'`; the filtered one with a filter).
+    pub(crate) goal_now: Quat,
+    /// The commanded goal (`set_goal`); `goal_now` without a filter.
     pub(crate) goal: Quat,
     pub(crate) rotation: RotationSpec,
     pub(crate) branch: Branch,
+    pub(crate) goal_filter: Option<f64>,
 }
 
 impl OrientationRunner {
@@ -500,14 +515,135 @@ impl OrientationRunner {
     /// the state is unchanged.
     #[inline]
     pub fn step(&mut self, dt: f64) -> Result<()> {
-        self.exec.step(dt)
+        if self.goal_filter.is_none() && !self.exec.scratch.coupled {
+            return self.exec.step(dt);
+        }
+        self.step_with(dt, None, None, None, None)
+    }
+
+    /// One step in a closed loop (math.md §11): from the measured orientation `q` and angular
+    /// velocity `omega` instead of the runner's own (each optional; `q` is taken on the branch
+    /// of `e_Q` nearest the runner's), with the robot's `actual_q` driving phase stopping by
+    /// the angle between it and the DMP's orientation, and `coupling` added to the error
+    /// system's `τż` over the step. With a goal filter the goal then turns toward the commanded
+    /// one along the geodesic. On error nothing changes.
+    ///
+    /// # Errors
+    /// `InvalidInput` naming `q`, `omega`, `actual_q` or `coupling`; those of [`Self::step`].
+    pub fn step_with(
+        &mut self,
+        dt: f64,
+        q: Option<[f64; 4]>,
+        omega: Option<[f64; 3]>,
+        actual_q: Option<[f64; 4]>,
+        coupling: Option<&[f64]>,
+    ) -> Result<()> {
+        let fed = self.feedback(q, omega, actual_q, coupling)?;
+        check_positive("dt", dt)?;
+        let next = self.next_goal(dt);
+        let fb = Feedback {
+            y: fed.e.as_ref().map(|v| v.as_slice()),
+            yd: fed.e_dot.as_ref().map(|v| v.as_slice()),
+            stop_error2: fed.angle2,
+            coupling,
+        };
+        self.exec.step_fed(dt, &fb, None)?;
+        if let Some(g) = next {
+            if let Err(err) = self.change_goal(g) {
+                self.exec.undo_step();
+                return Err(err);
+            }
+        }
+        Ok(())
+    }
+
+    /// A closed-loop step's inputs checked and converted to the error system's coordinates.
+    pub(crate) fn feedback(
+        &self,
+        q: Option<[f64; 4]>,
+        omega: Option<[f64; 3]>,
+        actual_q: Option<[f64; 4]>,
+        coupling: Option<&[f64]>,
+    ) -> Result<Fed> {
+        let (own_q, own_w, _) = self.sample();
+        let qm = match q {
+            Some(a) if a != own_q.to_array() => Some(Quat::checked_unit(a, "q")?),
+            _ => None,
+        };
+        if let Some(w) = omega {
+            crate::closed_loop::check_vector(&w, 3, "omega")?;
+        }
+        let actual = actual_q
+            .map(|a| Quat::checked_unit(a, "actual_q"))
+            .transpose()?;
+        if let Some(c) = coupling {
+            crate::closed_loop::check_vector(c, 3, "coupling")?;
+        }
+        let e = qm.map(|q| self.measured_error(q));
+        let e_now = e.unwrap_or(self.exec.state.y);
+        // ė = −J_l⁻¹(−e_Q) ω (math.md §1, φ = −e_Q); the own ω at the own e_Q keeps z
+        let e_dot = match omega {
+            Some(w) if w != [own_w.x, own_w.y, own_w.z] || e.is_some() => {
+                Some(jl_inv(-e_now) * Vector3::from(w) * -1.0)
+            }
+            _ => None,
+        };
+        let angle2 = match actual {
+            Some(a) if self.exec.phase_stop > 0.0 => {
+                let angle = angle_between(a, qm.unwrap_or(own_q));
+                angle * angle
+            }
+            _ => 0.0,
+        };
+        Ok(Fed { e, e_dot, angle2 })
+    }
+
+    /// With a goal filter, the goal of the next step: turned from the goal in use toward the
+    /// commanded one along the geodesic by `1 − e^{−α_g dt/τ}` of the way (math.md §11).
+    pub(crate) fn next_goal(&self, dt: f64) -> Option<Quat> {
+        let alpha_g = self.goal_filter?;
+        if self.goal_now == self.goal || self.goal_now == -self.goal {
+            return None;
+        }
+        let decay = (-alpha_g * dt / self.exec.tau).exp();
+        let p = self.goal * self.goal_now.conj();
+        let p = if p.w >= 0.0 { p } else { -p };
+        Some(crate::so3::quat_exp(quat_log(p) * (1.0 - decay)) * self.goal_now)
+    }
+
+    /// The error `e_Q = 2 log(Q_g' ⊗ q̄)` of a measured `q`, on the branch nearest the runner's
+    /// current `e_Q` (the lift `(θ + 2πm)u` of math.md §6's demonstration branch).
+    fn measured_error(&self, q: Quat) -> Vector3<f64> {
+        let r = quat_log(self.goal_now * q.conj()) * 2.0;
+        let theta = r.norm();
+        if theta == 0.0 {
+            return r;
+        }
+        let u = r / theta;
+        let two_pi = 2.0 * std::f64::consts::PI;
+        let m = ((u.dot(&self.exec.state.y) - theta) / two_pi + 0.5).floor();
+        u * (theta + two_pi * m)
     }
 
     /// Changes the goal with `Q` and `ω` continuous (math.md §7 "Goal change"); the law is
-    /// recomputed as a fresh start from the original `Q₀` to the new goal. On error nothing
-    /// changes.
+    /// recomputed as a fresh start from the original `Q₀` to the new goal. With a goal filter
+    /// (math.md §11) only the commanded goal changes. On error nothing changes.
     pub fn set_goal(&mut self, qg: [f64; 4]) -> Result<()> {
         let qg = Quat::checked_unit(qg, "q_goal")?;
+        if self.goal_filter.is_some() {
+            // refused now if the law of this goal would be
+            let (_, e0) = self.fit.exec_frame(self.start, qg, self.branch);
+            self.fit.law(&e0, &self.rotation)?;
+            self.goal = qg;
+            return Ok(());
+        }
+        self.change_goal(qg)?;
+        self.goal = self.goal_now;
+        Ok(())
+    }
+
+    /// §7's goal change to the unit quaternion `qg`.
+    pub(crate) fn change_goal(&mut self, qg: Quat) -> Result<()> {
         let (_, e0) = self.fit.exec_frame(self.start, qg, self.branch);
         let law = self.fit.law(&e0, &self.rotation)?;
         let (q, omega, _) = self.sample();
@@ -516,13 +652,13 @@ impl OrientationRunner {
         let e = quat_log(p) * 2.0;
         let z = jl_inv(-e) * omega * -self.exec.tau;
         self.exec.set_law(law, Some((e, z)))?;
-        self.goal = goal;
+        self.goal_now = goal;
         Ok(())
     }
 
     /// Current `(Q, ω, ω̇)`.
     pub fn sample(&self) -> (Quat, Vector3<f64>, Vector3<f64>) {
-        orientation_sample(&self.exec.state, self.goal, self.exec.tau)
+        orientation_sample(&self.exec.state, self.goal_now, self.exec.tau)
     }
     /// Current orientation error `e_Q`.
     pub fn error(&self) -> Vector3<f64> {
@@ -536,9 +672,13 @@ impl OrientationRunner {
     pub fn time(&self) -> f64 {
         self.exec.time
     }
-    /// The goal in the sign used for the output (`Q_g'`).
+    /// The commanded goal, in the sign used for the output (`Q_g'`) without a goal filter.
     pub fn goal(&self) -> Quat {
         self.goal
+    }
+    /// The goal in use now (the filtered one with a goal filter), in the output's sign.
+    pub fn current_goal(&self) -> Quat {
+        self.goal_now
     }
     /// Temporal scaling τ.
     pub fn tau(&self) -> f64 {
@@ -554,4 +694,20 @@ impl OrientationRunner {
         out[7..10].copy_from_slice(wd.as_slice());
         out[10] = self.exec.state.x;
     }
+}
+
+/// The rotation angle in `[0, π]` between two unit quaternions (either sign).
+pub(crate) fn angle_between(a: Quat, b: Quat) -> f64 {
+    let p = a * b.conj();
+    2.0 * p.v.norm().atan2(p.w.abs())
+}
+
+/// A closed-loop orientation step's inputs in the error system's coordinates.
+pub(crate) struct Fed {
+    /// The measured `e_Q` (None: the runner's own).
+    pub(crate) e: Option<Vector3<f64>>,
+    /// The measured `ė_Q` (None: the runner's own).
+    pub(crate) e_dot: Option<Vector3<f64>>,
+    /// The squared angle to the robot's actual orientation (0: none).
+    pub(crate) angle2: f64,
 }

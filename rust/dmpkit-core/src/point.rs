@@ -568,26 +568,8 @@ where
         if let Some(a) = actual {
             check_vector(a, d, "actual")?;
         }
-        // the goal of the next step, before anything changes (its law may be refused)
-        let next = match self.goal_filter {
-            Some(alpha_g) if self.goal_now != self.goal => {
-                check_positive("dt", dt)?;
-                let decay = (-alpha_g * dt / self.exec.tau).exp();
-                let mut g = self.goal.clone();
-                g.axpy(decay, &self.goal_now, 1.0);
-                g.axpy(-decay, &self.goal, 1.0);
-                let law = self.fit.law(&self.start, &g, &self.rotation)?;
-                Some((g, law))
-            }
-            _ => None,
-        };
-        let stop_error2 = match actual {
-            Some(a) if self.exec.phase_stop > 0.0 => {
-                let own = y.unwrap_or(self.exec.state.y.as_slice());
-                a.iter().zip(own).map(|(a, b)| (a - b) * (a - b)).sum()
-            }
-            _ => 0.0,
-        };
+        let next = self.next_goal(dt)?;
+        let stop_error2 = self.stop_error2(y, actual);
         let fb = Feedback {
             y,
             yd,
@@ -603,6 +585,34 @@ where
             self.goal_now = g;
         }
         Ok(())
+    }
+
+    /// With a goal filter, the goal of the next step and its law, computed before anything
+    /// changes (the law may be refused): `g_c + (g − g_c)e^{−α_g dt/τ}` (math.md §11).
+    pub(crate) fn next_goal(&self, dt: f64) -> Result<Option<(Vector<D>, Law<D>)>> {
+        match self.goal_filter {
+            Some(alpha_g) if self.goal_now != self.goal => {
+                check_positive("dt", dt)?;
+                let decay = (-alpha_g * dt / self.exec.tau).exp();
+                let mut g = self.goal.clone();
+                g.axpy(decay, &self.goal_now, 1.0);
+                g.axpy(-decay, &self.goal, 1.0);
+                let law = self.fit.law(&self.start, &g, &self.rotation)?;
+                Ok(Some((g, law)))
+            }
+            _ => Ok(None),
+        }
+    }
+
+    /// `‖ỹ − y‖²` of phase stopping (0 when off), `y` the measured or the runner's own.
+    pub(crate) fn stop_error2(&self, y: Option<&[f64]>, actual: Option<&[f64]>) -> f64 {
+        match actual {
+            Some(a) if self.exec.phase_stop > 0.0 => {
+                let own = y.unwrap_or(self.exec.state.y.as_slice());
+                a.iter().zip(own).map(|(a, b)| (a - b) * (a - b)).sum()
+            }
+            _ => 0.0,
+        }
     }
 
     /// Changes the goal (math.md §7): the law is recomputed from the original start and the new

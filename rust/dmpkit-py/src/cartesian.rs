@@ -1,13 +1,14 @@
 //! `CartesianEngine` / `CartesianRunner`: position and orientation on one phase, and the live
 //! read-only views of a runner's two parts.
 
-use dmpkit_core::{CartesianDmp, CartesianRunner as CoreRunner};
+use dmpkit_core::{CartesianDmp, CartesianFeedback, CartesianRunner as CoreRunner};
 use numpy::{PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
 
 use crate::convert::{
-    config, exec_options, out1, out2, quat4, quat4_any, quats, real, real_vector_any, rotation,
-    slice1, slice2, step_into, vec_out, weight_matrix, RotationArg, Shared,
+    all_absent, config, loop_options, opt_quat, opt_vec3, opt_vector, out1, out2, quat4, quat4_any,
+    quats, real, real_vector_any, rotation, slice1, slice2, step_into, vec_out, weight_matrix,
+    ObstacleArg, RotationArg, Shared,
 };
 use crate::errors::{bad, long_call, Res};
 use crate::orientation::OrientationEngine;
@@ -161,6 +162,8 @@ impl CartesianEngine {
     }
 
     #[allow(clippy::too_many_arguments)]
+    #[pyo3(signature = (start, goal, q_start, q_goal, dt, tau, duration, pos_rotation,
+                        ori_rotation, integrator, initial_velocity, branch, obstacles=None))]
     fn rollout<'py>(
         &self,
         py: Python<'py>,
@@ -176,10 +179,20 @@ impl CartesianEngine {
         integrator: &str,
         initial_velocity: &str,
         branch: &str,
+        obstacles: ObstacleArg<'py>,
     ) -> Res<Traj<'py>> {
         let (s, g) = (slice1(&start), slice1(&goal));
         let (a, b) = (quat4(&q_start, "q_start")?, quat4(&q_goal, "q_goal")?);
-        let opts = exec_options(tau, &pos_rotation, integrator, initial_velocity, branch)?;
+        let opts = loop_options(
+            tau,
+            &pos_rotation,
+            integrator,
+            initial_velocity,
+            branch,
+            0.0,
+            None,
+            &obstacles,
+        )?;
         let orot = rotation(&ori_rotation)?;
         let inner = self.inner.get();
         let (p, o) = long_call(py, || {
@@ -199,6 +212,9 @@ impl CartesianEngine {
     }
 
     #[allow(clippy::too_many_arguments)]
+    #[pyo3(signature = (start, goal, q_start, q_goal, tau, pos_rotation, ori_rotation,
+                        integrator, initial_velocity, branch, phase_stop=0.0, goal_filter=None,
+                        obstacles=None))]
     fn start(
         &self,
         start: PyReadonlyArray1<'_, f64>,
@@ -211,10 +227,22 @@ impl CartesianEngine {
         integrator: &str,
         initial_velocity: &str,
         branch: &str,
+        phase_stop: f64,
+        goal_filter: Option<f64>,
+        obstacles: ObstacleArg<'_>,
     ) -> Res<CartesianRunner> {
         let (s, g) = (slice1(&start), slice1(&goal));
         let (a, b) = (quat4(&q_start, "q_start")?, quat4(&q_goal, "q_goal")?);
-        let opts = exec_options(tau, &pos_rotation, integrator, initial_velocity, branch)?;
+        let opts = loop_options(
+            tau,
+            &pos_rotation,
+            integrator,
+            initial_velocity,
+            branch,
+            phase_stop,
+            goal_filter,
+            &obstacles,
+        )?;
         let orot = rotation(&ori_rotation)?;
         Ok(CartesianRunner {
             inner: self.inner.with(|d| d.start(&s, &g, a, b, &opts, &orot))?,
@@ -232,14 +260,55 @@ pub struct CartesianRunner {
 
 #[pymethods]
 impl CartesianRunner {
-    fn step(&mut self, dt: &Bound<'_, PyAny>) -> Res<()> {
-        Ok(self.inner.step(real(dt, "dt")?)?)
+    /// Advances both parts by `dt`, optionally in a closed loop (math.md §11).
+    #[allow(clippy::too_many_arguments)]
+    #[pyo3(signature = (dt, y=None, yd=None, q=None, omega=None, actual=None, actual_q=None,
+                        coupling=None))]
+    fn step(
+        &mut self,
+        dt: &Bound<'_, PyAny>,
+        y: Option<&Bound<'_, PyAny>>,
+        yd: Option<&Bound<'_, PyAny>>,
+        q: Option<&Bound<'_, PyAny>>,
+        omega: Option<&Bound<'_, PyAny>>,
+        actual: Option<&Bound<'_, PyAny>>,
+        actual_q: Option<&Bound<'_, PyAny>>,
+        coupling: Option<&Bound<'_, PyAny>>,
+    ) -> Res<()> {
+        let dt = real(dt, "dt")?;
+        if all_absent(&[y, yd, q, omega, actual, actual_q, coupling]) {
+            return Ok(self.inner.step(dt)?);
+        }
+        let fed = Fed::read(y, yd, q, omega, actual, actual_q, coupling)?;
+        Ok(fed.step(&mut self.inner, dt)?)
     }
 
-    /// Advances by `dt` and writes `pos, vel, acc, quat, omega, omega_dot, phase` into `out` (20,).
-    fn step_into(&mut self, dt: &Bound<'_, PyAny>, out: &Bound<'_, PyAny>) -> Res<()> {
+    /// [`step`], then writes `pos, vel, acc, quat, omega, omega_dot, phase` into `out` (20,).
+    #[allow(clippy::too_many_arguments)]
+    #[pyo3(signature = (dt, out, y=None, yd=None, q=None, omega=None, actual=None,
+                        actual_q=None, coupling=None))]
+    fn step_into(
+        &mut self,
+        dt: &Bound<'_, PyAny>,
+        out: &Bound<'_, PyAny>,
+        y: Option<&Bound<'_, PyAny>>,
+        yd: Option<&Bound<'_, PyAny>>,
+        q: Option<&Bound<'_, PyAny>>,
+        omega: Option<&Bound<'_, PyAny>>,
+        actual: Option<&Bound<'_, PyAny>>,
+        actual_q: Option<&Bound<'_, PyAny>>,
+        coupling: Option<&Bound<'_, PyAny>>,
+    ) -> Res<()> {
+        let fed = if all_absent(&[y, yd, q, omega, actual, actual_q, coupling]) {
+            None
+        } else {
+            Some(Fed::read(y, yd, q, omega, actual, actual_q, coupling)?)
+        };
         step_into(dt, out, 20, |dt, o| {
-            self.inner.step(dt)?;
+            match &fed {
+                Some(f) => f.step(&mut self.inner, dt)?,
+                None => self.inner.step(dt)?,
+            }
             let mut buf = [0.0; 20];
             self.inner.write_state(&mut buf);
             o.copy_from_slice(&buf);
@@ -270,6 +339,16 @@ impl CartesianRunner {
     #[getter]
     fn goal<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         vec_out(py, self.inner.position.goal().as_slice())
+    }
+    /// The position goal in use (the filtered one with a goal filter).
+    #[getter]
+    fn current_goal<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        vec_out(py, self.inner.position.current_goal().as_slice())
+    }
+    /// The orientation goal in use (the filtered one with a goal filter), `w, x, y, z`.
+    #[getter]
+    fn current_q_goal<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        vec_out(py, &self.inner.orientation.current_goal().to_array())
     }
     /// The orientation goal in the sign used for the output (`Q_g'`), `w, x, y, z`.
     #[getter]
@@ -444,3 +523,52 @@ part_view!(
         }
     }
 );
+
+/// The optional inputs of a Cartesian step, converted.
+struct Fed {
+    y: Option<Vec<f64>>,
+    yd: Option<Vec<f64>>,
+    q: Option<[f64; 4]>,
+    omega: Option<[f64; 3]>,
+    actual: Option<Vec<f64>>,
+    actual_q: Option<[f64; 4]>,
+    coupling: Option<Vec<f64>>,
+}
+
+impl Fed {
+    #[allow(clippy::too_many_arguments)]
+    fn read(
+        y: Option<&Bound<'_, PyAny>>,
+        yd: Option<&Bound<'_, PyAny>>,
+        q: Option<&Bound<'_, PyAny>>,
+        omega: Option<&Bound<'_, PyAny>>,
+        actual: Option<&Bound<'_, PyAny>>,
+        actual_q: Option<&Bound<'_, PyAny>>,
+        coupling: Option<&Bound<'_, PyAny>>,
+    ) -> Res<Fed> {
+        Ok(Fed {
+            y: opt_vector(y, "y", 3)?,
+            yd: opt_vector(yd, "yd", 3)?,
+            q: opt_quat(q, "q")?,
+            omega: opt_vec3(omega, "omega")?,
+            actual: opt_vector(actual, "actual", 3)?,
+            actual_q: opt_quat(actual_q, "actual_q")?,
+            coupling: opt_vector(coupling, "coupling", 6)?,
+        })
+    }
+
+    fn step(&self, run: &mut CoreRunner, dt: f64) -> Result<(), dmpkit_core::DmpError> {
+        run.step_with(
+            dt,
+            &CartesianFeedback {
+                y: self.y.as_deref(),
+                yd: self.yd.as_deref(),
+                q: self.q,
+                omega: self.omega,
+                actual: self.actual.as_deref(),
+                actual_q: self.actual_q,
+                coupling: self.coupling.as_deref(),
+            },
+        )
+    }
+}

@@ -434,3 +434,21 @@ pub fn loop_options(
         ..exec_options(tau, rot, integrator, initial_velocity, branch)?
     })
 }
+
+/// An optional per-step quaternion `w, x, y, z` (`None` or Python `None`: absent).
+pub fn opt_quat(obj: Option<&Bound<'_, PyAny>>, name: &str) -> Res<Option<[f64; 4]>> {
+    match obj {
+        Some(o) if !o.is_none() => Ok(Some(quat4_any(o, name)?)),
+        _ => Ok(None),
+    }
+}
+
+/// An optional per-step 3-vector (`None` or Python `None`: absent).
+pub fn opt_vec3(obj: Option<&Bound<'_, PyAny>>, name: &str) -> Res<Option<[f64; 3]>> {
+    Ok(opt_vector(obj, name, 3)?.map(|v| [v[0], v[1], v[2]]))
+}
+
+/// Whether none of a step's optional inputs is given.
+pub fn all_absent(args: &[Option<&Bound<'_, PyAny>>]) -> bool {
+    args.iter().all(|a| a.is_none_or(|o| o.is_none()))
+}

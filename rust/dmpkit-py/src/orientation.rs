@@ -5,8 +5,8 @@ use numpy::{PyArray1, PyArray2, PyArray3, PyReadonlyArray1, PyReadonlyArray2, Py
 use pyo3::prelude::*;
 
 use crate::convert::{
-    config, exec_options, out1, out2, out3, quat4, quat4_any, quats, real, slice1, slice3,
-    step_into, vec_out, weight_matrix, RotationArg, Shared,
+    all_absent, config, exec_options, opt_quat, opt_vec3, out1, out2, out3, quat4, quat4_any,
+    quats, real, slice1, slice3, step_into, vec_out, weight_matrix, RotationArg, Shared,
 };
 use crate::errors::{long_call, to_py, Res};
 use crate::fitted::part_getters;
@@ -200,6 +200,8 @@ impl OrientationEngine {
     }
 
     #[allow(clippy::too_many_arguments)]
+    #[pyo3(signature = (q_start, q_goal, tau, rotation, integrator, initial_velocity, branch,
+                        phase_stop=0.0, goal_filter=None))]
     fn start(
         &self,
         q_start: PyReadonlyArray1<'_, f64>,
@@ -209,9 +211,20 @@ impl OrientationEngine {
         integrator: &str,
         initial_velocity: &str,
         branch: &str,
+        phase_stop: f64,
+        goal_filter: Option<f64>,
     ) -> Res<OrientationRunner> {
         let (a, b) = (quat4(&q_start, "q_start")?, quat4(&q_goal, "q_goal")?);
-        let opts = exec_options(tau, &rotation, integrator, initial_velocity, branch)?;
+        let opts = crate::convert::loop_options(
+            tau,
+            &rotation,
+            integrator,
+            initial_velocity,
+            branch,
+            phase_stop,
+            goal_filter,
+            &None,
+        )?;
         Ok(OrientationRunner {
             inner: self.inner.with(|d| d.start(a, b, &opts))?,
         })
@@ -228,14 +241,46 @@ pub struct OrientationRunner {
 
 #[pymethods]
 impl OrientationRunner {
-    fn step(&mut self, dt: &Bound<'_, PyAny>) -> Res<()> {
-        Ok(self.inner.step(real(dt, "dt")?)?)
+    /// Advances by `dt`, optionally from a measured orientation and angular velocity, with
+    /// phase stopping and a coupling term (math.md §11).
+    #[pyo3(signature = (dt, q=None, omega=None, actual_q=None, coupling=None))]
+    fn step(
+        &mut self,
+        dt: &Bound<'_, PyAny>,
+        q: Option<&Bound<'_, PyAny>>,
+        omega: Option<&Bound<'_, PyAny>>,
+        actual_q: Option<&Bound<'_, PyAny>>,
+        coupling: Option<&Bound<'_, PyAny>>,
+    ) -> Res<()> {
+        let dt = real(dt, "dt")?;
+        if all_absent(&[q, omega, actual_q, coupling]) {
+            return Ok(self.inner.step(dt)?);
+        }
+        let fed = Fed::read(q, omega, actual_q, coupling)?;
+        Ok(fed.step(&mut self.inner, dt)?)
     }
 
-    /// Advances by `dt` and writes `quat (4), omega (3), omega_dot (3), phase` into `out` (11,).
-    fn step_into(&mut self, dt: &Bound<'_, PyAny>, out: &Bound<'_, PyAny>) -> Res<()> {
+    /// [`step`], then writes `quat (4), omega (3), omega_dot (3), phase` into `out` (11,).
+    #[pyo3(signature = (dt, out, q=None, omega=None, actual_q=None, coupling=None))]
+    fn step_into(
+        &mut self,
+        dt: &Bound<'_, PyAny>,
+        out: &Bound<'_, PyAny>,
+        q: Option<&Bound<'_, PyAny>>,
+        omega: Option<&Bound<'_, PyAny>>,
+        actual_q: Option<&Bound<'_, PyAny>>,
+        coupling: Option<&Bound<'_, PyAny>>,
+    ) -> Res<()> {
+        let fed = if all_absent(&[q, omega, actual_q, coupling]) {
+            None
+        } else {
+            Some(Fed::read(q, omega, actual_q, coupling)?)
+        };
         step_into(dt, out, 11, |dt, o| {
-            self.inner.step(dt)?;
+            match &fed {
+                Some(f) => f.step(&mut self.inner, dt)?,
+                None => self.inner.step(dt)?,
+            }
             let mut buf = [0.0; 11];
             self.inner.write_state(&mut buf);
             o.copy_from_slice(&buf);
@@ -276,7 +321,45 @@ impl OrientationRunner {
         vec_out(py, &self.inner.goal().to_array())
     }
     #[getter]
+    fn current_goal<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        vec_out(py, &self.inner.current_goal().to_array())
+    }
+    #[getter]
     fn tau(&self) -> f64 {
         self.inner.tau()
+    }
+}
+
+/// The optional inputs of an orientation step, converted.
+struct Fed {
+    q: Option<[f64; 4]>,
+    omega: Option<[f64; 3]>,
+    actual_q: Option<[f64; 4]>,
+    coupling: Option<[f64; 3]>,
+}
+
+impl Fed {
+    fn read(
+        q: Option<&Bound<'_, PyAny>>,
+        omega: Option<&Bound<'_, PyAny>>,
+        actual_q: Option<&Bound<'_, PyAny>>,
+        coupling: Option<&Bound<'_, PyAny>>,
+    ) -> Res<Fed> {
+        Ok(Fed {
+            q: opt_quat(q, "q")?,
+            omega: opt_vec3(omega, "omega")?,
+            actual_q: opt_quat(actual_q, "actual_q")?,
+            coupling: opt_vec3(coupling, "coupling")?,
+        })
+    }
+
+    fn step(&self, run: &mut CoreRunner, dt: f64) -> Result<(), dmpkit_core::DmpError> {
+        run.step_with(
+            dt,
+            self.q,
+            self.omega,
+            self.actual_q,
+            self.coupling.as_ref().map(|c| &c[..]),
+        )
     }
 }
