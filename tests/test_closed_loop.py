@@ -317,3 +317,47 @@ def test_an_obstacle_array_is_accepted_as_obstacles_with_default_gains():
     a = dmp.rollout(y[0], y[-1], obstacles=[[0.5, 0.25, 0.1]]).pos
     b = dmp.rollout(y[0], y[-1], obstacles=dmpkit.Obstacles([[0.5, 0.25, 0.1]])).pos
     assert np.array_equal(a, b)
+
+
+# -- CLIK with feedback ------------------------------------------------------------------------
+
+
+def lwr_case():
+    from dmpkit import clik
+    from dmpkit.robots import KukaLWR4
+
+    robot = KukaLWR4()
+    t = np.linspace(0.0, 2.0, 1001)
+    s = 10 * (t / 2) ** 3 - 15 * (t / 2) ** 4 + 6 * (t / 2) ** 5
+    y = np.array([0.5, -0.2, 0.4]) + s[:, None] * np.array([0.0, 0.4, -0.1])
+    th = 0.6 * s
+    q = np.stack([0 * th, -np.sin(th / 2), np.cos(th / 2), 0 * th], axis=1)
+    cart = dmpkit.CartesianDMP(n_kernels=30).fit(t, y, q)
+    ref = cart.rollout(y[0], y[-1], q[0], q[-1], dt=DT, tau=0.4)
+    q0 = clik.initial_configuration(robot, ref.pos[0], ref.quat[0])
+    return clik, robot, cart, y, q, ref, q0
+
+
+def test_clik_feedback_lets_phase_stopping_wait_for_a_speed_limited_robot():
+    clik, robot, cart, y, q, ref, q0 = lwr_case()
+    assert clik.track(robot, q0, ref).peak_speed_ratio.max() > 1.2  # too fast for the robot
+    res = {}
+    for fb in (False, True):
+        run = cart.start(y[0], y[-1], q[0], q[-1], tau=0.4, phase_stop=3e4 if fb else 0.0)
+        res[fb] = clik.track(robot, q0, run, steps=600, clip_speed=True, feedback=fb)
+        assert res[fb].peak_speed_ratio.max() <= 1.0  # clipped: no speed violation
+        assert res[fb].counts["velocity_limit"] == 0
+    assert res[False].pos_error.max() > 5 * res[True].pos_error.max()
+    # feedback without phase stopping changes nothing
+    run = cart.start(y[0], y[-1], q[0], q[-1], tau=0.4)
+    same = clik.track(robot, q0, run, steps=600, clip_speed=True, feedback=True)
+    assert np.array_equal(same.q, res[False].q)
+
+
+def test_clik_feedback_needs_a_runner():
+    clik, robot, cart, y, q, ref, q0 = lwr_case()
+    with pytest.raises(dmpkit.DMPError, match="feedback"):
+        clik.track(robot, q0, ref, feedback=True)
+    run = cart.start(y[0], y[-1], q[0], q[-1])
+    with pytest.raises(dmpkit.DMPError, match="clip_speed"):
+        clik.track(robot, q0, run, steps=5, clip_speed="yes")

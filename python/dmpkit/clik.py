@@ -74,6 +74,11 @@ MAX_IK_RESTARTS = 1_000_000
 # small helpers
 
 
+#: Relative margin below the speed limit of ``clip_speed``: round-off in the scaling must not
+#: leave a joint a hair above its limit (and reported as a violation).
+CLIP_MARGIN = 1e-12
+
+
 def _ori_err(
     w1: float, x1: float, y1: float, z1: float, w2: float, x2: float, y2: float, z2: float
 ) -> tuple[float, float, float]:
@@ -531,6 +536,8 @@ def track(
     workbench: Any = None,
     pos_tol: float = DEFAULT_POS_TOL,
     ori_tol: float = DEFAULT_ORI_TOL,
+    feedback: bool = False,
+    clip_speed: bool = False,
 ) -> TrackingResult:
     """Execute a DMP on a robot through closed-loop inverse kinematics (math.md §9).
 
@@ -574,6 +581,17 @@ def track(
         side. The end effector below it (``normalᵀ (p − point) < 0``) is a violation.
     pos_tol, ori_tol : float, default 0.01 m, 0.05 rad
         Tracking tolerances of :attr:`TrackingResult.feasible`.
+    feedback : bool, default False
+        Runner only: pass the robot's actual end-effector pose to the runner at every step
+        (``actual=`` position, and ``actual_q=`` orientation for a Cartesian runner,
+        docs/math.md §11), so that a runner started with ``phase_stop > 0`` slows its phase
+        while the robot lags behind it instead of running away from it.
+    clip_speed : bool, default False
+        Scale the commanded joint speeds down, all joints by one factor (the direction kept),
+        so that none exceeds the robot's speed limit, as a speed-limited joint controller does.
+        The robot then falls behind a motion that is too fast for it (tracking errors grow
+        instead of speed violations). Off by default: nothing is clipped and excursions are
+        reported.
 
     Returns
     -------
@@ -615,7 +633,16 @@ def track(
     plane = _workbench(workbench)
     dt_: float | None = None if dt is None else v.positive(dt, "dt")
 
+    if not isinstance(feedback, (bool, np.bool_)):
+        raise DMPError(f"feedback must be True or False, got {v.show(feedback)}")
+    if not isinstance(clip_speed, (bool, np.bool_)):
+        raise DMPError(f"clip_speed must be True or False, got {v.show(clip_speed)}")
     runner = trajectory if _is_runner(trajectory) else None
+    if runner is None and feedback:
+        raise DMPError(
+            "feedback: a trajectory is fixed in advance and cannot react to the robot; give a "
+            "runner (dmp.start(..., phase_stop=...)) to close the loop"
+        )
     if runner is None:
         if steps is not None or duration is not None:
             raise DMPError(
@@ -723,14 +750,23 @@ def track(
                 f"track: J Jᵀ + λ² I is singular at t = {k * dt_:.6g} s (a singular "
                 f"configuration with damping = {lam:g}); use damping > 0"
             ) from None
+        if clip_speed:
+            # one factor for all joints: the commanded direction in joint space is kept
+            over = float(np.max(np.abs(qdot) / vlimits))
+            if over > 1.0:
+                qdot = qdot / (over * (1.0 + CLIP_MARGIN))
         qdot_out[k] = qdot
         if k + 1 < k1:
             q = q + qdot * dt_
             if runner is not None:
+                # the robot's pose at this step, against the DMP's state at this step
+                fb = {}
+                if feedback:
+                    fb = {"actual": p, "actual_q": qa} if has_ori else {"actual": p}
                 if buf is not None:
-                    runner.step_into(dt_, buf)
+                    runner.step_into(dt_, buf, **fb)
                 else:
-                    runner.step(dt_)
+                    runner.step(dt_, **fb)
 
     if not (np.all(np.isfinite(q_out)) and np.all(np.isfinite(qdot_out))):
         raise DMPError("track: the joint trajectory diverged (NaN or inf); use damping > 0")
