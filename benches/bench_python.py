@@ -99,6 +99,26 @@ def fresh_steps(make_runner: Callable[[], object], n: int) -> Callable[[], None]
     return go
 
 
+def fed_steps(make_runner: Callable[[], object], n: int, kind: int) -> Callable[[], None]:
+    """``n`` steps of a fresh runner, each fed back the runner's measured state: ``kind`` 3 a
+    position (``y``, ``yd``), 7 a pose (``y``, ``yd``, ``q``, ``omega``), from a preallocated
+    state buffer as a control loop would."""
+
+    def go() -> None:
+        run = make_runner()
+        buf = np.zeros(20 if kind == 7 else 10)
+        run.step_into(DT, buf)
+        s = run.step_into
+        if kind == 7:
+            for _ in range(n):
+                s(DT, buf, y=buf[0:3], yd=buf[3:6], q=buf[9:13], omega=buf[13:16])
+        else:
+            for _ in range(n):
+                s(DT, buf, y=buf[0:3], yd=buf[3:6])
+
+    return go
+
+
 def dmpkit_rows(backend: str, repeats: int, batch: int) -> dict[str, float]:
     t, y, q = demo()
     pos = dmpkit.PositionDMP(n_kernels=N_KERNELS, backend=backend)
@@ -154,6 +174,24 @@ def dmpkit_rows(backend: str, repeats: int, batch: int) -> dict[str, float]:
         out["one step_into(dt, buffer), 7 joints"] = median_time(jinto, reps, steps)
     out["rollout 3850 steps, 7 joints"] = median_time(
         lambda: joints.rollout(J_START, J_GOAL, DT), reps
+    )
+    # closed loop: a measured state fed back every step, one obstacle; a rollout with 10
+    obstacle = dmpkit.Obstacles([y[len(y) // 2] + [0.0, 0.02, 0.02]])
+    out["one closed-loop step (y, yd, 1 obstacle), position"] = median_time(
+        fed_steps(lambda: pos.start(START, GOAL, obstacles=obstacle), steps, 3), reps, steps
+    )
+    cart.fit(t, y, q)
+    out["one closed-loop step (y, yd, q, omega, 1 obstacle), position + orientation"] = median_time(
+        fed_steps(lambda: cart.start(START, GOAL, Q_START, Q_GOAL, obstacles=obstacle), steps, 7),
+        reps,
+        steps,
+    )
+    ten = dmpkit.Obstacles(y[:: len(y) // 10][:10] + [0.0, 0.02, 0.02])
+    out["rollout 3850 steps, 10 obstacles, position"] = median_time(
+        lambda: pos.rollout(START, GOAL, DT, obstacles=ten), reps
+    )
+    out["rollout 3850 steps, 1 obstacle, position"] = median_time(
+        lambda: pos.rollout(START, GOAL, DT, obstacles=obstacle), reps
     )
     if not slow:
         rng = np.random.default_rng(0)
@@ -247,6 +285,12 @@ def movement_primitives_rows(repeats: int) -> dict[str, float] | None:
         lambda: pos.open_loop(step_function=euler), reps
     )
     out["rollout 3850 steps, position + orientation"] = median_time(cart.open_loop, reps)
+    from movement_primitives.dmp import CouplingTermObstacleAvoidance3D
+
+    obstacle = CouplingTermObstacleAvoidance3D(y[len(y) // 2] + [0.0, 0.02, 0.02])
+    out["rollout 3850 steps, 1 obstacle, position"] = median_time(
+        lambda: pos.open_loop(step_function=euler, coupling_term=obstacle), reps
+    )
     joints = DMP(n_dims=7, execution_time=T, dt=DT, n_weights_per_dim=N_KERNELS)
     yj = joint_demo(t)
     out["train, 7 joints"] = median_time(lambda: joints.imitate(t, yj), reps)

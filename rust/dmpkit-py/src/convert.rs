@@ -387,16 +387,27 @@ pub fn vec_out<'py>(py: Python<'py>, v: &[f64]) -> Bound<'py, PyArray1<f64>> {
 }
 
 /// An optional per-step vector (`None` or Python `None`: absent), read as [`real_vector_any`].
+/// A contiguous float64 ndarray of the right length (a control loop's buffer or a slice of
+/// it) is copied straight from its memory: this runs at every control step.
 pub fn opt_vector(obj: Option<&Bound<'_, PyAny>>, name: &str, n: usize) -> Res<Option<Vec<f64>>> {
-    match obj {
-        Some(o) if !o.is_none() => Ok(Some(real_vector_any(
-            o,
-            name,
-            n,
-            &format!("{n} real numbers"),
-        )?)),
-        _ => Ok(None),
+    let Some(o) = obj.filter(|o| !o.is_none()) else {
+        return Ok(None);
+    };
+    if let Ok(arr) = o.cast::<PyArray1<f64>>() {
+        // SAFETY: the values are copied at once while the GIL is held, so no other Python code
+        // can write them meanwhile; nothing here keeps a reference to them.
+        if let Ok(values) = unsafe { numpy::PyArrayMethods::as_slice(arr) } {
+            if values.len() == n {
+                return Ok(Some(values.to_vec()));
+            }
+        }
     }
+    Ok(Some(real_vector_any(
+        o,
+        name,
+        n,
+        &format!("{n} real numbers"),
+    )?))
 }
 
 /// The engine interface's obstacles `(centers (M, 3), gamma, beta)`, checked by the core.
@@ -437,10 +448,7 @@ pub fn loop_options(
 
 /// An optional per-step quaternion `w, x, y, z` (`None` or Python `None`: absent).
 pub fn opt_quat(obj: Option<&Bound<'_, PyAny>>, name: &str) -> Res<Option<[f64; 4]>> {
-    match obj {
-        Some(o) if !o.is_none() => Ok(Some(quat4_any(o, name)?)),
-        _ => Ok(None),
-    }
+    Ok(opt_vector(obj, name, 4)?.map(|v| [v[0], v[1], v[2], v[3]]))
 }
 
 /// An optional per-step 3-vector (`None` or Python `None`: absent).
