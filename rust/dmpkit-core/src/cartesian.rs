@@ -1,14 +1,13 @@
 //! Cartesian DMPs: a position and an orientation system sharing one phase, one τ and one time
 //! grid (the paper's setting).
 
-use nalgebra::{Vector3, U3};
+use nalgebra::Vector3;
 
 use crate::basis::decay_phase;
 use crate::closed_loop::{check_vector, Feedback};
 use crate::config::DmpConfig;
 use crate::error::{DmpError, Result};
 use crate::execution::{check_finite_output, check_output_memory, grid, write_point};
-use crate::formulation::Law;
 use crate::interrupt::Ticker;
 use crate::memory;
 use crate::options::{ExecOptions, Integrator};
@@ -361,20 +360,23 @@ impl CartesianRunner {
     }
 
     /// The filtered goals of the next step, both or neither.
-    fn apply_goals(
-        &mut self,
-        p_next: Option<(Vector3<f64>, Law<U3>)>,
-        o_next: Option<Quat>,
-    ) -> Result<()> {
-        // 3-D laws are plain values: keeping a copy does not allocate
-        let p_saved = (self.position.exec.law.clone(), self.position.goal_now);
-        if let Some((g, law)) = p_next {
-            self.position.exec.set_law(law, None)?;
-            self.position.goal_now = g;
+    fn apply_goals(&mut self, p_next: bool, o_next: Option<Quat>) -> Result<()> {
+        let saved_goal = self.position.goal_now;
+        if p_next {
+            self.position.apply_next_goal()?;
         }
         if let Some(g) = o_next {
             if let Err(e) = self.orientation.change_goal(g) {
-                (self.position.exec.law, self.position.goal_now) = p_saved;
+                if p_next {
+                    // the work space holds the previous law after the exchange
+                    let p = &mut self.position;
+                    let w = p
+                        .goal_work
+                        .as_deref_mut()
+                        .expect("a goal filter's work space");
+                    p.exec.swap_law(&mut w.law)?;
+                    p.goal_now = saved_goal;
+                }
                 return Err(e);
             }
         }

@@ -124,6 +124,22 @@ where
         Ok(())
     }
 
+    /// Exchanges the law in use with `law` (a goal filter's next law) and recomputes the cached
+    /// right-hand side, without allocating. Refused, with the law and state as they were, when
+    /// the state would not be finite under the new law.
+    pub(crate) fn swap_law(&mut self, law: &mut Law<D>) -> Result<()> {
+        std::mem::swap(&mut self.law, law);
+        self.sys
+            .refresh_coupled(&self.law, &mut self.state, &self.scratch);
+        if self.state.is_finite() {
+            return Ok(());
+        }
+        std::mem::swap(&mut self.law, law);
+        self.sys
+            .refresh_coupled(&self.law, &mut self.state, &self.scratch);
+        Err(overflow_at_goal())
+    }
+
     /// Samples `k = 0..=steps` of the execution from its current state, calling `sink(k, state)`
     /// for each and `check(k)` before each step (an interruption).
     pub(crate) fn run(

@@ -152,42 +152,116 @@ impl Formulation {
     where
         DefaultAllocator: Alloc<D>,
     {
-        let ab = gains.alpha_z * gains.beta_z;
         let (d, _) = goal.shape_generic();
-        let zero = crate::linalg::zeros(d);
-        Ok(match self {
-            Formulation::Original => Law {
-                goal,
-                m: Matrix::<D>::from_diagonal(new),
-                b: zero,
-                z0_map: diag_ratio(new, demo),
-            },
-            Formulation::Bio => Law {
-                goal,
-                m: Matrix::<D>::identity_generic(d, d) * ab,
-                b: new * (bio_sign * ab),
-                z0_map: Matrix::<D>::identity_generic(d, d),
-            },
+        let mut law = Law::zeros(d);
+        let mut work = LawWork::new(d);
+        self.law_into(
+            gains,
+            &goal,
+            new,
+            demo,
+            bio_sign,
+            rotation,
+            plane_normal,
+            what,
+            &mut law,
+            &mut work,
+        )?;
+        Ok(law)
+    }
+
+    /// [`Formulation::law`] written into `law` with the work vectors `work`: no allocation in
+    /// any dimension (except to check a custom rotation of a dynamic dimension), so a goal
+    /// filter can recompute the law at every step (math.md §11). On error `law` is unspecified.
+    #[allow(clippy::too_many_arguments)]
+    pub fn law_into<D: Dim>(
+        self,
+        gains: Gains,
+        goal: &Vector<D>,
+        new: &Vector<D>,
+        demo: &Vector<D>,
+        bio_sign: f64,
+        rotation: &RotationSpec,
+        plane_normal: Option<&nalgebra::Vector3<f64>>,
+        what: &str,
+        law: &mut Law<D>,
+        work: &mut LawWork<D>,
+    ) -> Result<()>
+    where
+        DefaultAllocator: Alloc<D>,
+    {
+        let ab = gains.alpha_z * gains.beta_z;
+        law.goal.copy_from(goal);
+        law.b.fill(0.0);
+        match self {
+            Formulation::Original => {
+                law.m.fill(0.0);
+                law.z0_map.fill(0.0);
+                for i in 0..new.len() {
+                    law.m[(i, i)] = new[i];
+                    // diag(a) diag(d)⁻¹, an untrained axis (d = 0) mapping to 0
+                    law.z0_map[(i, i)] = if demo[i] == 0.0 {
+                        0.0
+                    } else {
+                        new[i] / demo[i]
+                    };
+                }
+            }
+            Formulation::Bio => {
+                law.m.fill_with_identity();
+                law.m *= ab;
+                law.b.copy_from(new);
+                law.b *= bio_sign * ab;
+                law.z0_map.fill_with_identity();
+            }
             Formulation::Global => {
                 let (nd, n) = (scaled_norm(demo.as_slice()), scaled_norm(new.as_slice()));
                 check_global_execution(n, nd, what)?;
-                let mut r = Matrix::<D>::identity_generic(d, d);
+                work.demo_dir.copy_from(demo);
+                work.demo_dir /= nd;
+                work.new_dir.copy_from(new);
+                work.new_dir /= n;
+                law.m.fill_with_identity();
                 crate::rotation::scaling_rotation_into(
-                    &(demo / nd),
-                    &(new / n),
+                    &work.demo_dir,
+                    &work.new_dir,
                     rotation,
                     plane_normal,
-                    &mut r,
+                    &mut law.m,
+                    &mut work.plane,
                 )?;
-                let m = r * (n / nd);
-                Law {
-                    goal,
-                    z0_map: m.clone(),
-                    m,
-                    b: zero,
-                }
+                law.m *= n / nd;
+                law.z0_map.copy_from(&law.m);
             }
-        })
+        }
+        Ok(())
+    }
+}
+
+/// Work vectors of [`Formulation::law_into`] (the two unit directions and the rotation's
+/// plane vector).
+#[derive(Clone, Debug, PartialEq)]
+pub struct LawWork<D: Dim>
+where
+    DefaultAllocator: Alloc<D>,
+{
+    demo_dir: Vector<D>,
+    new_dir: Vector<D>,
+    plane: Vector<D>,
+}
+
+impl<D: Dim> LawWork<D>
+where
+    DefaultAllocator: Alloc<D>,
+{
+    /// Work vectors for dimension `d`.
+    pub fn new(d: D) -> Self {
+        let z = crate::linalg::zeros(d);
+        LawWork {
+            demo_dir: z.clone(),
+            new_dir: z.clone(),
+            plane: z,
+        }
     }
 }
 
@@ -215,6 +289,17 @@ impl<D: Dim> Law<D>
 where
     DefaultAllocator: Alloc<D>,
 {
+    /// A law of dimension `d` with every value 0 (filled by [`Formulation::law_into`]).
+    pub fn zeros(d: D) -> Self {
+        let z = Matrix::<D>::zeros_generic(d, d);
+        Law {
+            goal: crate::linalg::zeros(d),
+            m: z.clone(),
+            b: crate::linalg::zeros(d),
+            z0_map: z,
+        }
+    }
+
     /// The right-hand side `τż` into `out` for state `(y, z)` and forcing value `f = F(x)`.
     /// Allocation-free.
     #[inline]
@@ -233,16 +318,6 @@ where
             out[i] = ((self.goal[i] - y[i]) * bz - z[i]) * az + out[i] + self.b[i] * x;
         }
     }
-}
-
-/// Per-axis ratio `diag(a) diag(d)⁻¹`; an axis with `d_j = 0` (never trained, so refused by
-/// math.md §6) maps to 0.
-pub fn diag_ratio<D: Dim>(a: &Vector<D>, d: &Vector<D>) -> Matrix<D>
-where
-    DefaultAllocator: Alloc<D>,
-{
-    let ratio = a.zip_map(d, |a, d| if d == 0.0 { 0.0 } else { a / d });
-    Matrix::<D>::from_diagonal(&ratio)
 }
 
 /// Checks an execution's `‖new‖` against the demo's for `global` (math.md §7).

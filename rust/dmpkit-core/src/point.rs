@@ -13,7 +13,7 @@ use crate::error::{DmpError, Result};
 use crate::execution::{
     batch_plan, check_finite_output, check_output_memory, grid, phase_grid, write_point, Execution,
 };
-use crate::formulation::{Law, TargetMap};
+use crate::formulation::{Law, LawWork, TargetMap};
 use crate::interrupt::Ticker;
 use crate::linalg::{vector_from, Alloc, Columns, DefaultAllocator, Matrix, Vector};
 use crate::memory;
@@ -71,6 +71,31 @@ where
         let (new, demo) = (goal - start, &self.goal - &self.start);
         self.sys
             .law(goal.clone(), &new, &demo, -1.0, rotation, what::<D>())
+    }
+
+    /// [`PointFit::law`] from `start` to `w.goal`, into `w.law` without allocating.
+    pub(crate) fn law_into(
+        &self,
+        start: &Vector<D>,
+        rotation: &RotationSpec,
+        w: &mut GoalWork<D>,
+    ) -> Result<()> {
+        w.new.copy_from(&w.goal);
+        w.new -= start;
+        w.demo.copy_from(&self.goal);
+        w.demo -= &self.start;
+        self.sys.formulation.law_into(
+            self.sys.gains,
+            &w.goal,
+            &w.new,
+            &w.demo,
+            -1.0,
+            rotation,
+            self.sys.plane_normal.as_ref(),
+            what::<D>(),
+            &mut w.law,
+            &mut w.work,
+        )
     }
 
     /// The dimension `D`.
@@ -510,6 +535,9 @@ where
             goal: g,
             rotation: opts.rotation.clone(),
             goal_filter: opts.goal_filter,
+            goal_work: opts
+                .goal_filter
+                .map(|_| Box::new(GoalWork::new(fit.sys.dim()))),
             obstacles: opts.obstacles.clone(),
         })
     }
@@ -530,7 +558,38 @@ where
     pub(crate) goal: Vector<D>,
     pub(crate) rotation: RotationSpec,
     pub(crate) goal_filter: Option<f64>,
+    /// The goal filter's work space (allocated at the start, so steps do not allocate).
+    pub(crate) goal_work: Option<Box<GoalWork<D>>>,
     pub(crate) obstacles: Option<Arc<Obstacles>>,
+}
+
+/// A goal filter's next goal and law and the vectors that compute them.
+#[derive(Clone, Debug)]
+pub(crate) struct GoalWork<D: Dim>
+where
+    DefaultAllocator: Alloc<D>,
+{
+    pub(crate) goal: Vector<D>,
+    new: Vector<D>,
+    demo: Vector<D>,
+    pub(crate) law: Law<D>,
+    work: LawWork<D>,
+}
+
+impl<D: Dim> GoalWork<D>
+where
+    DefaultAllocator: Alloc<D>,
+{
+    fn new(d: D) -> Self {
+        let z = crate::linalg::zeros(d);
+        GoalWork {
+            goal: z.clone(),
+            new: z.clone(),
+            demo: z,
+            law: Law::zeros(d),
+            work: LawWork::new(d),
+        }
+    }
 }
 
 impl<D: Dim> Runner<D>
@@ -577,31 +636,44 @@ where
             coupling,
         };
         self.exec.step_fed(dt, &fb, self.obstacles.as_deref())?;
-        if let Some((g, law)) = next {
-            if let Err(e) = self.exec.set_law(law, None) {
+        if next {
+            if let Err(e) = self.apply_next_goal() {
                 self.exec.undo_step();
                 return Err(e);
             }
-            self.goal_now = g;
         }
         Ok(())
     }
 
-    /// With a goal filter, the goal of the next step and its law, computed before anything
-    /// changes (the law may be refused): `g_c + (g − g_c)e^{−α_g dt/τ}` (math.md §11).
-    pub(crate) fn next_goal(&self, dt: f64) -> Result<Option<(Vector<D>, Law<D>)>> {
-        match self.goal_filter {
-            Some(alpha_g) if self.goal_now != self.goal => {
-                check_positive("dt", dt)?;
-                let decay = (-alpha_g * dt / self.exec.tau).exp();
-                let mut g = self.goal.clone();
-                g.axpy(decay, &self.goal_now, 1.0);
-                g.axpy(-decay, &self.goal, 1.0);
-                let law = self.fit.law(&self.start, &g, &self.rotation)?;
-                Ok(Some((g, law)))
-            }
-            _ => Ok(None),
+    /// With a goal filter, the goal of the next step and its law, computed into the filter's
+    /// work space before anything changes (the law may be refused):
+    /// `g_c + (g − g_c)e^{−α_g dt/τ}` (math.md §11). `true` when there is a new goal.
+    pub(crate) fn next_goal(&mut self, dt: f64) -> Result<bool> {
+        let (Some(alpha_g), Some(w)) = (self.goal_filter, self.goal_work.as_deref_mut()) else {
+            return Ok(false);
+        };
+        if self.goal_now == self.goal {
+            return Ok(false);
         }
+        check_positive("dt", dt)?;
+        let decay = (-alpha_g * dt / self.exec.tau).exp();
+        w.goal.copy_from(&self.goal);
+        w.goal.axpy(decay, &self.goal_now, 1.0);
+        w.goal.axpy(-decay, &self.goal, 1.0);
+        self.fit.law_into(&self.start, &self.rotation, w)?;
+        Ok(true)
+    }
+
+    /// Makes the goal and law of [`Runner::next_goal`] the ones in use; on error (the state
+    /// would overflow under the new law) nothing changes.
+    pub(crate) fn apply_next_goal(&mut self) -> Result<()> {
+        let w = self
+            .goal_work
+            .as_deref_mut()
+            .expect("a goal filter has its work space");
+        self.exec.swap_law(&mut w.law)?;
+        self.goal_now.copy_from(&w.goal);
+        Ok(())
     }
 
     /// `‖ỹ − y‖²` of phase stopping (0 when off), `y` the measured or the runner's own.

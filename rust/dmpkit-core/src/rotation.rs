@@ -205,6 +205,7 @@ pub fn scaling_rotation_into<D: Dim>(
     spec: &RotationSpec,
     demo_plane_normal: Option<&Vector3<f64>>,
     out: &mut Matrix<D>,
+    plane: &mut Vector<D>,
 ) -> Result<()>
 where
     DefaultAllocator: Alloc<D>,
@@ -226,7 +227,7 @@ where
     }
     match spec {
         RotationSpec::Free => {
-            free_rotation_nd(n_d, n, out);
+            free_rotation_nd_with(n_d, n, out, plane);
             Ok(())
         }
         RotationSpec::Custom(r) => {
@@ -257,6 +258,19 @@ pub fn free_rotation_nd<D: Dim>(n_d: &Vector<D>, n: &Vector<D>, out: &mut Matrix
 where
     DefaultAllocator: Alloc<D>,
 {
+    let mut v = n.clone();
+    free_rotation_nd_with(n_d, n, out, &mut v);
+}
+
+/// [`free_rotation_nd`] with the work vector `v` (of the dimension) given: no allocation.
+pub(crate) fn free_rotation_nd_with<D: Dim>(
+    n_d: &Vector<D>,
+    n: &Vector<D>,
+    out: &mut Matrix<D>,
+    v: &mut Vector<D>,
+) where
+    DefaultAllocator: Alloc<D>,
+{
     let d = n_d.len();
     out.fill_with_identity();
     if d == 1 {
@@ -265,17 +279,17 @@ where
         return;
     }
     let c = n_d.dot(n);
-    let mut v = n.clone();
+    v.copy_from(n);
     v.axpy(-c, n_d, 1.0);
     let vn = v.norm();
     let (sin, cos_m1) = if vn > FREE_PARALLEL_TOL {
-        v /= vn;
+        *v /= vn;
         // v̂ ⊥ n_d in exact arithmetic; re-impose it, because near n = −n_d the cancellation in
         // n − c n_d leaves v̂·n_d ~ ε/‖v‖, which would spoil R's orthogonality and R n_d = n
         let drift = v.dot(n_d);
         v.axpy(-drift, n_d, 1.0);
         let norm = v.norm();
-        v /= norm;
+        *v /= norm;
         let theta = vn.atan2(c);
         (theta.sin(), theta.cos() - 1.0)
     } else if c > 0.0 {
@@ -287,7 +301,7 @@ where
         v[j] = 1.0;
         v.axpy(-n_d[j], n_d, 1.0);
         let norm = v.norm();
-        v /= norm;
+        *v /= norm;
         (0.0, -2.0)
     };
     for i in 0..d {
@@ -580,11 +594,12 @@ mod tests {
         let spec = RotationSpec::Workbench {
             normal: Vector3::z(),
         };
-        let e = scaling_rotation_into(&a, &b, &spec, None, &mut r).unwrap_err();
+        let e =
+            scaling_rotation_into(&a, &b, &spec, None, &mut r, &mut nd(&[0.0, 0.0])).unwrap_err();
         assert!(e.to_string().contains("3-D modes"), "{e}");
         let custom = RotationSpec::Custom(DMatrix::from_row_slice(2, 2, &[0.0, -1.0, 1.0, 0.0]));
-        scaling_rotation_into(&a, &b, &custom, None, &mut r).unwrap();
+        scaling_rotation_into(&a, &b, &custom, None, &mut r, &mut nd(&[0.0, 0.0])).unwrap();
         let wrong = RotationSpec::Custom(DMatrix::identity(3, 3));
-        assert!(scaling_rotation_into(&a, &b, &wrong, None, &mut r).is_err());
+        assert!(scaling_rotation_into(&a, &b, &wrong, None, &mut r, &mut nd(&[0.0, 0.0])).is_err());
     }
 }

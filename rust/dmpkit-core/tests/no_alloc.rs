@@ -137,12 +137,15 @@ fn closed_loop_steps_do_not_allocate() {
         let opts = ExecOptions {
             integrator,
             phase_stop: 100.0,
+            goal_filter: Some(10.0),
             ..ExecOptions::default()
         };
         let mut any = DynDmp::new(cfg);
         any.fit(&t, &curve(7), None, None, None).unwrap();
         let mut run = any.start(&[0.0; 7], &[1.0; 7], &opts).unwrap();
         run.step(0.005).unwrap();
+        // the goal moves under the filter during every counted step
+        run.set_goal(&[1.5, 0.5, 1.2, 0.8, 1.0, 1.3, 0.7]).unwrap();
         let (mut y, mut yd, mut out) = ([0.0; 7], [0.0; 7], [0.0; 22]);
         let c = [0.1; 7];
         assert_eq!(
