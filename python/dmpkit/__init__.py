@@ -9,7 +9,6 @@ docs/math.md; the compiled core (``backend="rust"``) and the NumPy reference (``
 
 from __future__ import annotations
 
-from . import clik, metrics, robots, sim
 from ._constants import FORMULATIONS
 from ._errors import DMPError
 from .coupling import Obstacles
@@ -21,6 +20,26 @@ from .rotation import Planar, Workbench, scaling_rotation
 from .trajectory import CartesianTrajectory, OrientationTrajectory, PositionTrajectory, Trajectory
 
 __version__ = "0.2.0"
+
+#: Layers loaded on first use, so that ``import dmpkit`` costs only the DMP classes: the robot
+#: execution (``clik``, ``robots``, ``sim``), the paper's reproduction (``metrics``,
+#: ``scenarios``, ``plotting``) and the NumPy reference engines (``reference``).
+_LAZY = ("clik", "metrics", "plotting", "reference", "robots", "scenarios", "sim")
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+
+        module = importlib.import_module(f".{name}", __name__)
+        globals()[name] = module
+        return module
+    raise AttributeError(f"module 'dmpkit' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))
+
 
 __all__ = [
     "CartesianDMP",

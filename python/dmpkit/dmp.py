@@ -7,6 +7,7 @@ engines check everything again that depends on the math (math.md §5–7 refusal
 
 from __future__ import annotations
 
+import json
 import warnings
 from typing import Any
 
@@ -16,6 +17,7 @@ from . import _validate as v
 from ._backend import BACKENDS, engines
 from ._constants import BRANCHES, FORMULATIONS, INITIAL_VELOCITIES, INTEGRATORS, TRAIN_METHODS
 from ._errors import DMPError
+from ._files import write_atomic
 from .coupling import obstacle_arg
 from .rotation import RotationLike, rotation_arg
 from .trajectory import CartesianTrajectory, OrientationTrajectory, PositionTrajectory, Trajectory
@@ -193,9 +195,7 @@ class _DMPBase:
     def save(self, path: Any) -> None:
         """Write the model as versioned JSON (FORMAT.md); :func:`dmpkit.load` reads it back and
         reproduces rollouts bit for bit. The Rust core reads the same file without Python."""
-        from .persist import save
-
-        save(self, path)
+        write_atomic(path, self.to_json().encode("utf-8"))
 
     #: Instance attributes that are the model itself (carried by the JSON document), not
     #: attributes a user set.
@@ -205,10 +205,8 @@ class _DMPBase:
         # copy, deepcopy and pickle go through the documented JSON format (fitted and unfitted
         # models alike, bit for bit); the class is passed so that a subclass stays one, and
         # the attributes a user set travel as the state
-        from .persist import _restore, dumps
-
         state = {k: val for k, val in self.__dict__.items() if k not in self._INTERNAL}
-        return (_restore, (type(self), dumps(self), self._backend), state)
+        return (_restore, (type(self), str(self.to_json()), self._backend), state)
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__dict__.update({k: val for k, val in state.items() if k not in self._INTERNAL})
@@ -996,3 +994,44 @@ class CartesianDMP(_DMPBase):
             goal_filter=v.optional_positive(goal_filter, "goal_filter"),
             obstacles=obstacle_arg(obstacles),
         )
+
+
+def model_from_json(text: str, backend: str = "rust") -> DMP | OrientationDMP | CartesianDMP:
+    """The model a JSON document (FORMAT.md) describes, on ``backend``: the engine of the
+    backend reads the document (the compiled core checks every file, for both backends), and
+    the class is the document's ``kind``. :func:`dmpkit.loads` checks the text first."""
+    engine = engines(backend).model_from_json(text)
+    doc = json.loads(text)
+    cls: type[_DMPBase] = _KINDS[doc["kind"]]
+    return cls._from_engine(doc["params"], backend, engine)
+
+
+_KINDS: dict[str, type[_DMPBase]] = {
+    "position": PositionDMP,
+    "orientation": OrientationDMP,
+    "cartesian": CartesianDMP,
+    "dmp": DMP,
+}
+
+
+def _restore(*args: Any) -> Any:
+    """Pickle and copy support: rebuild a model from its JSON text.
+
+    ``_restore(cls, text, backend)`` makes an instance of ``cls`` (a user subclass stays one,
+    without calling its ``__init__``, as pickle does for plain objects); ``_restore(text,
+    backend)`` is the form written by earlier versions.
+    """
+    if len(args) == 2:
+        return model_from_json(*args)
+    cls, text, backend = args
+    model = model_from_json(text, backend)
+    if type(model) is cls:
+        return model
+    if not (isinstance(cls, type) and issubclass(cls, type(model))):
+        raise DMPError(
+            f"pickle: the document holds a {type(model).__name__}, which cannot be restored as "
+            f"a {getattr(cls, '__name__', v.show(cls))}"
+        )
+    out: Any = object.__new__(cls)  # as pickle does: no __init__, whose signature may differ
+    out.__dict__.update(model.__dict__)
+    return out

@@ -10,18 +10,17 @@ rollouts bit for bit.
 
 from __future__ import annotations
 
-import json
 import os
 import re
 import stat
-import tempfile
-import threading
 from typing import Any, Union
 
 from . import _constants
-from ._backend import engines
 from ._errors import DMPError
+from ._files import write_atomic
 from ._validate import show
+from .dmp import _restore as _restore  # pickles of earlier versions name persist._restore
+from .dmp import model_from_json
 
 __all__ = ["save", "load", "dumps", "loads"]
 
@@ -38,55 +37,6 @@ def dumps(dmp: Any) -> str:
         Fitted or not.
     """
     return str(dmp.to_json())
-
-
-def _target(path: Any) -> str:
-    """The file a save writes: ``path``, or the file a symbolic link at ``path`` points to (a
-    plain ``open(path, "w")`` writes through the link, and so does the atomic save)."""
-    try:
-        target = os.fspath(path)
-    except TypeError:
-        raise DMPError(
-            f"path: expected a str or os.PathLike, got {type(path).__name__} {show(path)}"
-        ) from None
-    if isinstance(target, bytes):
-        target = os.fsdecode(target)
-    return os.path.realpath(target) if os.path.islink(target) else target
-
-
-def _umask() -> int:
-    """The process umask, read without changing it where the platform allows (Linux), since
-    ``os.umask`` can only be read by setting it, which races with other threads creating
-    files."""
-    try:
-        with open("/proc/self/status", encoding="ascii") as fh:
-            for line in fh:
-                if line.startswith("Umask:"):
-                    return int(line.split()[1], 8)
-    except (OSError, ValueError):
-        pass
-    with _UMASK_LOCK:
-        mask = os.umask(0o022)
-        os.umask(mask)
-    return mask
-
-
-_UMASK_LOCK = threading.Lock()
-
-
-def _fsync_directory(folder: str) -> None:
-    """Makes the rename durable: the new directory entry is only on disk once the directory
-    itself is synced. Best effort: some platforms (Windows) cannot open a directory."""
-    try:
-        fd = os.open(folder, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)
 
 
 def save(dmp: Any, path: PathLike) -> None:
@@ -110,28 +60,7 @@ def save(dmp: Any, path: PathLike) -> None:
     OSError
         The folder does not exist or is not writable, the disk is full...
     """
-    target = _target(path)
-    data = dumps(dmp).encode("utf-8")
-    folder = os.path.dirname(os.path.abspath(target))
-    try:
-        mode = stat.S_IMODE(os.stat(target).st_mode)
-    except OSError:
-        mode = 0o666 & ~_umask()
-    fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{os.path.basename(target)}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.chmod(tmp, mode)  # mkstemp creates 0o600
-        os.replace(tmp, target)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
-    _fsync_directory(folder)
+    write_atomic(path, dumps(dmp).encode("utf-8"))
 
 
 def _limit_error(what: str, size: str, limit: int) -> DMPError:
@@ -161,8 +90,6 @@ def loads(text: str, backend: str = "rust") -> Any:
         Not a dmpkit model, an unknown version, or a corrupt file (the message says which);
         text that is not valid Unicode (a lone surrogate) or longer than the file size limit.
     """
-    from . import dmp as public
-
     if not isinstance(text, str):
         raise DMPError(f"model text must be a str, got {type(text).__name__}")
     limit = int(_constants.MAX_MODEL_FILE_BYTES)
@@ -177,17 +104,7 @@ def loads(text: str, backend: str = "rust") -> Any:
             f"model text: a lone surrogate {bad.group()!r} at index {bad.start()} is not valid "
             "Unicode, so this is not a model file's text (decode files with dmpkit.load)"
         )
-    # the engine of the backend reads the document (the compiled core checks every file, for
-    # both backends); the public class is the document's kind
-    engine = engines(backend).model_from_json(text)
-    doc = json.loads(text)
-    cls = {
-        "position": public.PositionDMP,
-        "orientation": public.OrientationDMP,
-        "cartesian": public.CartesianDMP,
-        "dmp": public.DMP,
-    }[doc["kind"]]
-    return cls._from_engine(doc["params"], backend, engine)
+    return model_from_json(text, backend)
 
 
 _SURROGATE = re.compile("[\ud800-\udfff]")
@@ -242,26 +159,3 @@ def load(path: PathLike, backend: str = "rust") -> Any:
         ) from None
     del data  # the text is all that is needed; do not hold both copies of a large file
     return loads(text, backend)
-
-
-def _restore(*args: Any) -> Any:
-    """Pickle and copy support: rebuild a model from its JSON text.
-
-    ``_restore(cls, text, backend)`` makes an instance of ``cls`` (a user subclass stays one,
-    without calling its ``__init__``, as pickle does for plain objects); ``_restore(text,
-    backend)`` is the form written by earlier versions.
-    """
-    if len(args) == 2:
-        return loads(*args)
-    cls, text, backend = args
-    model = loads(text, backend)
-    if type(model) is cls:
-        return model
-    if not (isinstance(cls, type) and issubclass(cls, type(model))):
-        raise DMPError(
-            f"pickle: the document holds a {type(model).__name__}, which cannot be restored as "
-            f"a {getattr(cls, '__name__', show(cls))}"
-        )
-    out: Any = object.__new__(cls)  # as pickle does: no __init__, whose signature may differ
-    out.__dict__.update(model.__dict__)
-    return out

@@ -10,7 +10,7 @@ It favours clarity over speed.
 
 from __future__ import annotations
 
-from ._document import model_from_json
+from ._reader import model_from_json
 from .cartesian import CartesianEngine, CartesianRunner
 from .orientation import OrientationEngine, OrientationRunner
 from .position import DMPEngine, DMPRunner, PositionEngine, PositionRunner

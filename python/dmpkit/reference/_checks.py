@@ -325,3 +325,10 @@ def time_grid_size(duration_demo, tau_demo, dt, tau, duration) -> int:
             f"{MAX_ROLLOUT_SAMPLES}); use a larger dt, or step a runner from start(...)"
         )
     return int(math.floor(k))
+
+
+def readonly(a) -> np.ndarray:
+    """A read-only float64 copy."""
+    a = np.array(a, dtype=np.float64)
+    a.setflags(write=False)
+    return a

@@ -15,9 +15,9 @@ import numpy as np
 
 from dmpkit import _core
 
-from ._engine import readonly
+from ._checks import readonly
 
-__all__ = ["document", "model_from_json", "to_json"]
+__all__ = ["document", "to_json"]
 
 _SCALARS = ("tau_demo", "duration_demo")
 
@@ -54,10 +54,6 @@ def _params(engine: Any) -> dict[str, Any]:
 
 def document(engine: Any) -> dict[str, Any]:
     """The FORMAT.md document of a reference engine (fitted or not), in the current version."""
-    from .cartesian import CartesianEngine
-    from .orientation import OrientationEngine
-    from .position import DMPEngine
-
     doc: dict[str, Any] = {
         "format": "dmpkit-model",
         "version": int(_core.FORMAT_VERSION),
@@ -67,18 +63,19 @@ def document(engine: Any) -> dict[str, Any]:
         "position": None,
         "orientation": None,
     }
-    if isinstance(engine, CartesianEngine):
+    kind = engine._DOC_KIND
+    if kind == "cartesian":
         doc["kind"] = "cartesian"
         doc["params"] = _params(engine.position)
         if engine.fitted:
             doc["position"] = _part(engine.position._fit, False)
             doc["orientation"] = _part(engine.orientation._fit, True)
-    elif isinstance(engine, OrientationEngine):
+    elif kind == "orientation":
         doc["kind"] = "orientation"
         doc["params"] = _params(engine)
         if engine.fitted:
             doc["orientation"] = _part(engine._fit, True)
-    elif isinstance(engine, DMPEngine):
+    elif kind == "dmp":
         doc["kind"] = "dmp"
         doc["params"] = _params(engine)
         if engine.fitted:
@@ -100,36 +97,9 @@ def to_json(engine: Any) -> str:
     return json.dumps(document(engine), indent=2)
 
 
-def _fit(part: dict[str, Any]) -> SimpleNamespace:
+def fit_from_part(part: dict[str, Any]) -> SimpleNamespace:
     ns: dict[str, Any] = {k: float(part[k]) for k in _SCALARS}
     for k, v in part.items():
         if k not in _SCALARS:
             ns[k] = None if v is None else readonly(v)
     return SimpleNamespace(**ns)
-
-
-def model_from_json(text: str) -> Any:
-    """A reference engine from a model file's text, checked by the core's reader first."""
-    from .cartesian import CartesianEngine
-    from .orientation import OrientationEngine
-    from .position import DMPEngine, PositionEngine
-
-    _core.model_from_json(text)  # validates everything, or raises DMPError
-    doc = json.loads(text.lstrip("\ufeff"))
-    params = doc["params"]
-    kind = doc["kind"]
-    if kind == "cartesian":
-        engine = CartesianEngine(**params)
-        if doc["position"] is not None:
-            engine.position._fit = _fit(doc["position"])
-            engine.orientation._fit = _fit(doc["orientation"])
-        return engine
-    cls, key = {
-        "position": (PositionEngine, "position"),
-        "orientation": (OrientationEngine, "orientation"),
-        "dmp": (DMPEngine, "dmp"),
-    }[kind]
-    engine = cls(**params)
-    if doc.get(key) is not None:
-        engine._fit = _fit(doc[key])
-    return engine

@@ -13,13 +13,7 @@ from dmpkit._errors import DMPError
 from dmpkit._validate import show
 
 from . import _checks
-
-
-def readonly(a) -> np.ndarray:
-    """A read-only float64 copy."""
-    a = np.array(a, dtype=np.float64)
-    a.setflags(write=False)
-    return a
+from ._checks import readonly
 
 
 class EngineBase:

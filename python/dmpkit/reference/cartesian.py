@@ -25,6 +25,9 @@ class CartesianEngine:
     sharing their parameters, ``τ_d`` and the time grid. Parameters as :class:`PositionEngine`.
     """
 
+    #: The model file's ``kind`` of this engine (FORMAT.md).
+    _DOC_KIND = "cartesian"
+
     def __init__(
         self,
         n_kernels,

@@ -132,6 +132,9 @@ class OrientationEngine(EngineBase):
     Quaternions are ``w, x, y, z`` (scalar first).
     """
 
+    #: The model file's ``kind`` of this engine (FORMAT.md).
+    _DOC_KIND = "orientation"
+
     _fit_call = "fit(t, q)"
 
     def fit(self, t, q, tau_demo=None) -> list[str]:

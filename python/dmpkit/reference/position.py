@@ -123,6 +123,9 @@ class PositionEngine(EngineBase):
         ``κ > 0`` scaling the kernels' standard deviation.
     """
 
+    #: The model file's ``kind`` of this engine (FORMAT.md).
+    _DOC_KIND = "position"
+
     _fit_call = "fit(t, y)"
     #: The dimension D of the points (None: any, fixed by the demonstration).
     _dims: int | None = 3
@@ -517,6 +520,9 @@ class DMPEngine(PositionEngine):
     rotation in the plane of ``n_d`` and ``n`` (math.md §5), and in 3-D every
     mode of the 3-D rotations.
     """
+
+    #: The model file's ``kind`` of this engine (FORMAT.md).
+    _DOC_KIND = "dmp"
 
     _dims = None
     _runner_class = DMPRunner
