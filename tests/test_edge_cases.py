@@ -435,7 +435,7 @@ def test_time_scaling_is_exact(c):
 def test_tau_far_from_tau_demo_with_the_default_dt(factor, formulation):
     """tau = 0.05 tau_d and 20 tau_d at dt = 2 ms: finite, K = round(tau/dt), settles at the
     goal after ten time constants. (0.05 tau_d keeps dt/tau inside Euler's stability bound for
-    alpha_z = 80; see the report for smaller tau.)"""
+    alpha_z = 80; a smaller tau is refused with the largest stable dt.)"""
     m = pos(formulation)
     tau = factor * m.tau_demo
     tr = m.rollout(Y0, G, 0.002, tau=tau)

@@ -785,7 +785,7 @@ def test_bio_executes_with_goal_equal_to_start(backend):
     assert np.all(np.isfinite(tr.pos))
 
 
-# -- robustness beyond the brief's list: found while probing ------------------------------------
+# -- robustness found while probing, beyond the listed refusals --------------------------------
 @pytest.mark.parametrize(
     "backend",
     [

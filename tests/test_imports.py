@@ -101,3 +101,23 @@ def test_lazy_layers_load_on_first_use():
         assert "no_such_layer" in str(exc)
     else:
         raise AssertionError("an unknown attribute must raise AttributeError")
+
+
+def test_the_reproduction_layers_do_not_load_the_reference_engines():
+    code = (
+        "import sys, dmpkit.metrics, dmpkit.scenarios, dmpkit.plotting, dmpkit.clik; "
+        "print([m for m in sys.modules if m.startswith('dmpkit.reference')])"
+    )
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert res.stdout.strip() == "[]"
+
+
+def test_one_module_holds_the_quaternion_algebra():
+    from dmpkit import quaternion
+    from dmpkit.reference import so3
+    from dmpkit.robots import quat_to_rotation, rotation_to_quat
+
+    for name in ("quat_mul", "quat_conj", "quat_normalize", "make_sign_continuous"):
+        assert getattr(so3, name) is getattr(quaternion, name)
+    assert quat_to_rotation is quaternion.quat_to_rotation
+    assert rotation_to_quat is quaternion.rotation_to_quat

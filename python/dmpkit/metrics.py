@@ -20,7 +20,7 @@ import numpy as np
 
 from ._errors import DMPError
 from ._validate import as_array, as_quat, as_quats, as_rows, as_times, as_vector
-from .reference.so3 import make_sign_continuous, quat_conj, quat_mul, quat_normalize
+from .quaternion import make_sign_continuous, quat_conj, quat_mul, quat_normalize
 from .rotation import RotationLike, scaling_rotation
 
 __all__ = [

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from .metrics import angular_velocity
-from .reference.so3 import quat_conj, quat_mul
+from .quaternion import quat_conj, quat_mul
 from .scenarios import Demonstration, Outcome, Scenario
 
 __all__ = ["COLORS", "INSTALL_HINT", "available", "plot_paths", "plot_speeds", "save_figures"]

@@ -30,7 +30,7 @@ from ._constants import ORIGINAL_REFUSE_REL
 from ._errors import DMPError
 from ._validate import show
 from .dmp import CartesianDMP, PositionDMP
-from .reference.so3 import quat_normalize
+from .quaternion import quat_normalize
 from .rotation import Planar, RotationLike, Workbench
 from .trajectory import CartesianTrajectory
 

@@ -6,6 +6,8 @@ Quaternions are scalar first, ``Q = [eta, eps] = [w, x, y, z]``; the product is 
 angular velocity of ``Exp(phi)`` is ``J_l(phi) phi_dot``.
 
 This is the readable statement of docs/math.md and the oracle for the tests; it is not fast.
+The quaternion algebra (product, conjugate, normalisation, sign continuity) is
+:mod:`dmpkit.quaternion`'s, re-exported here.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ import math
 import numpy as np
 
 from dmpkit._constants import SERIES_ANGLE
+from dmpkit.quaternion import make_sign_continuous, quat_conj, quat_mul, quat_normalize
 
 __all__ = [
     "coefficients",
@@ -32,46 +35,6 @@ __all__ = [
     "rodrigues",
     "skew",
 ]
-
-
-def quat_mul(p, q) -> np.ndarray:
-    """Hamilton product ``p ⊗ q`` (math.md §1).
-
-    Parameters
-    ----------
-    p, q : array_like, shape (..., 4)
-        Quaternions ``w, x, y, z``; leading dimensions broadcast.
-
-    Returns
-    -------
-    numpy.ndarray, shape (..., 4)
-    """
-    p = np.asarray(p, dtype=np.float64)
-    q = np.asarray(q, dtype=np.float64)
-    pw, px, py, pz = p[..., 0], p[..., 1], p[..., 2], p[..., 3]
-    qw, qx, qy, qz = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    return np.stack(
-        [
-            pw * qw - px * qx - py * qy - pz * qz,
-            pw * qx + px * qw + py * qz - pz * qy,
-            pw * qy - px * qz + py * qw + pz * qx,
-            pw * qz + px * qy - py * qx + pz * qw,
-        ],
-        axis=-1,
-    )
-
-
-def quat_conj(q) -> np.ndarray:
-    """Conjugate ``Q̄ = [eta, -eps]`` of quaternions of shape (..., 4)."""
-    q = np.array(q, dtype=np.float64)
-    q[..., 1:] = -q[..., 1:]
-    return q
-
-
-def quat_normalize(q) -> np.ndarray:
-    """Quaternions of shape (..., 4) divided by their norms (no threshold check here)."""
-    q = np.asarray(q, dtype=np.float64)
-    return q / np.linalg.norm(q, axis=-1, keepdims=True)
 
 
 def quat_log(q) -> np.ndarray:
@@ -216,25 +179,6 @@ def omega_dot_from(phi, phi_dot, phi_ddot) -> np.ndarray:
     return (
         jl(phi) @ phi_ddot + c1 * c * pxd + c2 * c * np.cross(phi, pxd) + b * np.cross(phi_dot, pxd)
     )
-
-
-def make_sign_continuous(q) -> np.ndarray:
-    """Flip ``Q_k ← −Q_k`` when ``Q_kᵀ Q_{k−1} < 0`` (math.md §6), against the corrected previous.
-
-    Parameters
-    ----------
-    q : array_like, shape (T, 4)
-
-    Returns
-    -------
-    numpy.ndarray, shape (T, 4)
-        A copy; the first sample keeps its sign.
-    """
-    q = np.array(q, dtype=np.float64)
-    for k in range(1, q.shape[0]):
-        if float(q[k] @ q[k - 1]) < 0.0:
-            q[k] = -q[k]
-    return q
 
 
 def demo_error_branch(q_cont) -> np.ndarray:

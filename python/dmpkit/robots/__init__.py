@@ -26,7 +26,9 @@ import numpy as np
 
 from .._errors import DMPError
 from .._validate import as_array, show
-from .kuka_lwr4 import DHRobot, KukaLWR4, quat_to_rotation, rotation_to_quat
+from ..quaternion import quat_to_rotation, rotation_to_quat
+from .dh import DHRobot
+from .kuka_lwr4 import KukaLWR4
 from .urdf import URDFRobot
 
 __all__ = [

@@ -19,7 +19,8 @@ import numpy as np
 
 from .._errors import DMPError
 from .._validate import as_array, as_vector, show
-from .kuka_lwr4 import _transform, rotation_to_quat
+from ..quaternion import rotation_to_quat
+from .dh import _transform
 
 __all__ = ["URDFRobot"]
 

@@ -491,8 +491,8 @@ mod tests {
         assert_eq!(b.widths[4], b.widths[3]);
     }
 
-    /// math.md §2 allows dropping kernels below 1e-16; the issue on speed bounds the effect by
-    /// 1e-12 relative to the full sum (scaled by x·max‖w‖, the size F can reach).
+    /// math.md §2 allows dropping kernels below 1e-16; the effect is bounded by 1e-12 relative
+    /// to the full sum (scaled by x·max‖w‖, the size F can reach), the README's tolerance.
     const TRUNCATION_RTOL: f64 = 1e-12;
 
     #[test]
