@@ -23,6 +23,7 @@ from typing import Callable
 import numpy as np
 
 import dmpkit
+from dmpkit.layout import CARTESIAN, POSITION
 
 SAMPLES = 3851
 #: Memory limit for the batch measurement (bytes): the default bound of one call is 2 GiB.
@@ -106,15 +107,16 @@ def fed_steps(make_runner: Callable[[], object], n: int, kind: int) -> Callable[
 
     def go() -> None:
         run = make_runner()
-        buf = np.zeros(20 if kind == 7 else 10)
+        lay = CARTESIAN if kind == 7 else POSITION
+        buf = np.zeros(lay.size)
         run.step_into(DT, buf)
         s = run.step_into
         if kind == 7:
             for _ in range(n):
-                s(DT, buf, y=buf[0:3], yd=buf[3:6], q=buf[9:13], omega=buf[13:16])
+                s(DT, buf, y=buf[lay.pos], yd=buf[lay.vel], q=buf[lay.quat], omega=buf[lay.omega])
         else:
             for _ in range(n):
-                s(DT, buf, y=buf[0:3], yd=buf[3:6])
+                s(DT, buf, y=buf[lay.pos], yd=buf[lay.vel])
 
     return go
 

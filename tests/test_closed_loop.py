@@ -361,3 +361,39 @@ def test_clik_feedback_needs_a_runner():
     run = cart.start(y[0], y[-1], q[0], q[-1])
     with pytest.raises(dmpkit.DMPError, match="clip_speed"):
         clik.track(robot, q0, run, steps=5, clip_speed="yes")
+
+
+# -- the state buffer's layout -----------------------------------------------------------------
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_the_named_layouts_are_where_step_into_writes(backend):
+    from dmpkit import layout
+
+    dmp, y = model(backend, 2)
+    run = dmp.start(y[0], y[-1])
+    lay = layout.point(2)
+    buf = np.full(lay.size, np.nan)
+    run.step_into(DT, buf)
+    for name in ("pos", "vel", "acc"):
+        assert np.array_equal(buf[getattr(lay, name)], getattr(run, name))
+    assert buf[lay.phase] == run.phase
+    t, yq = demo()
+    axis = np.array([0.0, 0.6, 0.8])
+    q = np.hstack([np.cos(0.5 * t)[:, None], np.sin(0.5 * t)[:, None] * axis])
+    cart = dmpkit.CartesianDMP(n_kernels=20, backend=backend).fit(t, yq, q)
+    for lay, r in (
+        (layout.CARTESIAN, cart.start(yq[0], yq[-1], q[0], q[-1])),
+        (
+            layout.ORIENTATION,
+            dmpkit.OrientationDMP(n_kernels=20, backend=backend).fit(t, q).start(q[0], q[-1]),
+        ),
+    ):
+        buf = np.full(lay.size, np.nan)
+        r.step_into(DT, buf)
+        for name in ("pos", "vel", "acc", "quat", "omega", "omega_dot"):
+            where = getattr(lay, name)
+            if where is not None:
+                assert np.array_equal(buf[where], getattr(r, name)), name
+        assert buf[lay.phase] == r.phase
+        assert not np.isnan(buf).any()

@@ -9,6 +9,7 @@ docs/math.md; the compiled core (``backend="rust"``) and the NumPy reference (``
 
 from __future__ import annotations
 
+from . import layout
 from ._constants import FORMULATIONS
 from ._errors import DMPError
 from .coupling import Obstacles
@@ -62,6 +63,7 @@ __all__ = [
     "sim",
     "dumps",
     "get_memory_limit",
+    "layout",
     "load",
     "loads",
     "memory_limit",

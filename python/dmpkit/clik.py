@@ -34,6 +34,7 @@ import numpy as np
 
 from . import _validate as v
 from ._errors import DMPError
+from .layout import CARTESIAN, POSITION
 from .robots import check_robot
 
 __all__ = [
@@ -706,19 +707,19 @@ def track(
     fkj = _fk_jac(robot)
 
     # Runner state buffer: step_into(dt, out) writes the new state without allocating
-    # (Cartesian: pos, vel, acc, quat, omega, omega_dot, phase = 20; position: 10).
+    lay = CARTESIAN if has_ori else POSITION
     buf = None
     if runner is not None and callable(getattr(runner, "step_into", None)):
-        buf = np.empty(20 if has_ori else 10)
+        buf = np.empty(lay.size)
 
     def read_runner(k: int) -> None:
         assert runner is not None
         if buf is not None and k > 0:
-            pd[k] = buf[0:3]
-            vd[k] = buf[3:6]
+            pd[k] = buf[lay.pos]
+            vd[k] = buf[lay.vel]
             if has_ori:
-                qd[k] = buf[9:13]
-                wd[k] = buf[13:16]
+                qd[k] = buf[lay.quat]
+                wd[k] = buf[lay.omega]
         else:
             pd[k] = runner.pos
             vd[k] = runner.vel
