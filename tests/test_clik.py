@@ -370,7 +370,10 @@ def test_argument_errors(robot, q0, ctraj, cdmp):
         clik.track(robot, q0, run, steps=0)
     uneven = dmpkit.CartesianTrajectory(
         np.r_[ctraj.t[:-1], ctraj.t[-1] + 0.001],
-        *[getattr(ctraj, f) for f in ("pos", "vel", "acc", "quat", "omega", "omega_dot", "phase")],
+        *[
+            getattr(ctraj, f)
+            for f in ("pos", "vel", "acc", "quat", "omega", "omega_dot", "phase", "error")
+        ],
     )
     with pytest.raises(DMPError, match="equally spaced"):
         clik.track(robot, q0, uneven)

@@ -19,7 +19,9 @@ from ._constants import BRANCHES, FORMULATIONS, INITIAL_VELOCITIES, INTEGRATORS,
 from ._errors import DMPError
 from ._files import write_atomic
 from .coupling import obstacle_arg
+from .options import Backend, Branch, Formulation, InitialVelocity, Integrator, TrainMethod
 from .rotation import RotationLike, rotation_arg
+from .runners import CartesianRunner, OrientationRunner, PointRunner
 from .trajectory import CartesianTrajectory, OrientationTrajectory, PositionTrajectory, Trajectory
 
 __all__ = ["DMP", "PositionDMP", "OrientationDMP", "CartesianDMP", "DMPWarning"]
@@ -79,11 +81,11 @@ class _DMPBase:
         alpha_z: float = 80.0,
         beta_z: float = 20.0,
         alpha_x: float = 4.61,
-        formulation: str = "global",
-        train: str = "lwr",
+        formulation: Formulation = "global",
+        train: TrainMethod = "lwr",
         ridge: float = 0.0,
         kernel_width: float = 1.0,
-        backend: str = "rust",
+        backend: Backend = "rust",
     ) -> None:
         self._params = dict(
             n_kernels=v.kernel_count(n_kernels),
@@ -379,9 +381,9 @@ class DMP(_DMPBase):
         *,
         tau: float | None = None,
         rotation: RotationLike = "free",
-        integrator: str = "euler",
+        integrator: Integrator = "euler",
         duration: float | None = None,
-        initial_velocity: str = "zero",
+        initial_velocity: InitialVelocity = "zero",
         obstacles: Any = None,
     ) -> Trajectory:
         """Execute from ``start`` to ``goal``.
@@ -438,9 +440,9 @@ class DMP(_DMPBase):
         *,
         tau: float | None = None,
         rotation: RotationLike = "free",
-        integrator: str = "euler",
+        integrator: Integrator = "euler",
         duration: float | None = None,
-        initial_velocity: str = "zero",
+        initial_velocity: InitialVelocity = "zero",
         weights: Any = None,
     ) -> Trajectory:
         """Many executions at once: the Rust backend runs them on all cores with the GIL
@@ -504,12 +506,12 @@ class DMP(_DMPBase):
         *,
         tau: float | None = None,
         rotation: RotationLike = "free",
-        integrator: str = "euler",
-        initial_velocity: str = "zero",
+        integrator: Integrator = "euler",
+        initial_velocity: InitialVelocity = "zero",
         phase_stop: float = 0.0,
         goal_filter: float | None = None,
         obstacles: Any = None,
-    ) -> Any:
+    ) -> PointRunner:
         """A runner for a control loop.
 
         ``run.step(dt)`` advances one step without allocating; ``run.pos``, ``run.vel``,
@@ -661,10 +663,10 @@ class OrientationDMP(_DMPBase):
         *,
         tau: float | None = None,
         rotation: RotationLike = "free",
-        integrator: str = "euler",
+        integrator: Integrator = "euler",
         duration: float | None = None,
-        initial_velocity: str = "zero",
-        branch: str = "demo",
+        initial_velocity: InitialVelocity = "zero",
+        branch: Branch = "demo",
     ) -> OrientationTrajectory:
         """Execute from ``q_start`` to ``q_goal`` (math.md §7).
 
@@ -710,10 +712,10 @@ class OrientationDMP(_DMPBase):
         *,
         tau: float | None = None,
         rotation: RotationLike = "free",
-        integrator: str = "euler",
+        integrator: Integrator = "euler",
         duration: float | None = None,
-        initial_velocity: str = "zero",
-        branch: str = "demo",
+        initial_velocity: InitialVelocity = "zero",
+        branch: Branch = "demo",
         weights: Any = None,
     ) -> OrientationTrajectory:
         """Many executions at once (all cores, GIL released in the Rust backend).
@@ -770,12 +772,12 @@ class OrientationDMP(_DMPBase):
         *,
         tau: float | None = None,
         rotation: RotationLike = "free",
-        integrator: str = "euler",
-        initial_velocity: str = "zero",
-        branch: str = "demo",
+        integrator: Integrator = "euler",
+        initial_velocity: InitialVelocity = "zero",
+        branch: Branch = "demo",
         phase_stop: float = 0.0,
         goal_filter: float | None = None,
-    ) -> Any:
+    ) -> OrientationRunner:
         """A runner for a control loop: ``step(dt)``, ``quat``, ``omega``, ``omega_dot``,
         ``error``, ``phase``, ``t``, ``step_into(dt, out)`` with a (11,) buffer
         (``quat, omega, omega_dot, phase``) and ``set_goal(q_goal)`` keeping Q and omega
@@ -910,10 +912,10 @@ class CartesianDMP(_DMPBase):
         *,
         tau: float | None = None,
         rotation: Any = "free",
-        integrator: str = "euler",
+        integrator: Integrator = "euler",
         duration: float | None = None,
-        initial_velocity: str = "zero",
-        branch: str = "demo",
+        initial_velocity: InitialVelocity = "zero",
+        branch: Branch = "demo",
         obstacles: Any = None,
     ) -> CartesianTrajectory:
         """Execute a pose motion (math.md §7).
@@ -959,13 +961,13 @@ class CartesianDMP(_DMPBase):
         *,
         tau: float | None = None,
         rotation: Any = "free",
-        integrator: str = "euler",
-        initial_velocity: str = "zero",
-        branch: str = "demo",
+        integrator: Integrator = "euler",
+        initial_velocity: InitialVelocity = "zero",
+        branch: Branch = "demo",
         phase_stop: float = 0.0,
         goal_filter: float | None = None,
         obstacles: Any = None,
-    ) -> Any:
+    ) -> CartesianRunner:
         """A runner stepping both parts: ``step(dt)``, every property of the position and
         orientation runners, ``step_into(dt, out)`` with a (20,) buffer
         (``pos, vel, acc, quat, omega, omega_dot, phase``), ``set_goal(goal, q_goal)``.
@@ -996,7 +998,7 @@ class CartesianDMP(_DMPBase):
         )
 
 
-def model_from_json(text: str, backend: str = "rust") -> DMP | OrientationDMP | CartesianDMP:
+def model_from_json(text: str, backend: Backend = "rust") -> DMP | OrientationDMP | CartesianDMP:
     """The model a JSON document (FORMAT.md) describes, on ``backend``: the engine of the
     backend reads the document (the compiled core checks every file, for both backends), and
     the class is the document's ``kind``. :func:`dmpkit.loads` checks the text first."""

@@ -19,8 +19,9 @@ from . import _constants
 from ._errors import DMPError
 from ._files import write_atomic
 from ._validate import show
+from .dmp import DMP, CartesianDMP, OrientationDMP, model_from_json
 from .dmp import _restore as _restore  # pickles of earlier versions name persist._restore
-from .dmp import model_from_json
+from .options import Backend
 
 __all__ = ["save", "load", "dumps", "loads"]
 
@@ -71,7 +72,7 @@ def _limit_error(what: str, size: str, limit: int) -> DMPError:
     )
 
 
-def loads(text: str, backend: str = "rust") -> Any:
+def loads(text: str, backend: Backend = "rust") -> DMP | OrientationDMP | CartesianDMP:
     """A model from JSON text (FORMAT.md), on ``backend``.
 
     Parameters
@@ -111,7 +112,7 @@ _SURROGATE = re.compile("[\ud800-\udfff]")
 _UTF8_BOM = b"\xef\xbb\xbf"
 
 
-def load(path: PathLike, backend: str = "rust") -> Any:
+def load(path: PathLike, backend: Backend = "rust") -> DMP | OrientationDMP | CartesianDMP:
     """Read a model saved by :func:`save` (or by the Rust core).
 
     At most ``MAX_MODEL_FILE_BYTES + 1`` bytes are read: a larger regular file is refused from

@@ -335,8 +335,9 @@ def _fixed_orientation(traj: Any, quat: np.ndarray) -> CartesianTrajectory:
     k = traj.t.shape[0]
     zeros = np.zeros((k, 3))
     quats = np.tile(quat, (k, 1))
+    # the orientation is its own goal throughout: its error e_Q is zero
     return CartesianTrajectory(
-        traj.t, traj.pos, traj.vel, traj.acc, quats, zeros, zeros, traj.phase
+        traj.t, traj.pos, traj.vel, traj.acc, quats, zeros, zeros, traj.phase, zeros
     )
 
 

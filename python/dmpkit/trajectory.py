@@ -78,9 +78,8 @@ class CartesianTrajectory:
     quat : ndarray, shape (K+1, 4), ``w, x, y, z``
     omega, omega_dot : ndarray, shape (K+1, 3)
     phase : ndarray, shape (K+1,)
-    error : ndarray, shape (K+1, 3), optional
-        The integrated orientation error ``e_Q`` (rotation vector, rad); ``None`` for a
-        trajectory assembled by hand without it.
+    error : ndarray, shape (K+1, 3)
+        The integrated orientation error ``e_Q`` (rotation vector, rad).
     """
 
     t: np.ndarray
@@ -91,4 +90,4 @@ class CartesianTrajectory:
     omega: np.ndarray
     omega_dot: np.ndarray
     phase: np.ndarray
-    error: np.ndarray | None = None
+    error: np.ndarray

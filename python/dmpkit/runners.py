@@ -1,0 +1,234 @@
+"""The runners ``start(...)`` returns, as typed protocols: the compiled runners
+(``dmpkit._core``) and the NumPy reference's have these methods and properties.
+
+Arrays are float64; quaternions ``w, x, y, z``; the buffers of ``step_into`` are laid out as
+:mod:`dmpkit.layout` names them. The closed-loop keywords are docs/math.md §11.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+__all__ = ["CartesianRunner", "OrientationRunner", "PointRunner"]
+
+_F = NDArray[np.float64]
+
+
+class PointRunner(Protocol):
+    """A running point DMP (:meth:`dmpkit.DMP.start`, :meth:`dmpkit.PositionDMP.start`)."""
+
+    def step(
+        self,
+        dt: float,
+        y: ArrayLike | None = None,
+        yd: ArrayLike | None = None,
+        actual: ArrayLike | None = None,
+        coupling: ArrayLike | None = None,
+    ) -> None:
+        """Advance by ``dt`` seconds, optionally from the measured ``y``, ``yd`` (D,), with the
+        robot's ``actual`` position (phase stopping) and a ``coupling`` (D,) over the step."""
+
+    def step_into(
+        self,
+        dt: float,
+        out: _F,
+        y: ArrayLike | None = None,
+        yd: ArrayLike | None = None,
+        actual: ArrayLike | None = None,
+        coupling: ArrayLike | None = None,
+    ) -> None:
+        """:meth:`step`, then write ``pos, vel, acc, phase`` into ``out`` of shape (3D + 1,)."""
+
+    def set_goal(self, goal: ArrayLike) -> None:
+        """Change the goal (D,); with a goal filter, the commanded goal."""
+
+    @property
+    def pos(self) -> _F:
+        """Position ``y``, shape (D,)."""
+
+    @property
+    def vel(self) -> _F:
+        """Velocity ``z/τ``, shape (D,)."""
+
+    @property
+    def acc(self) -> _F:
+        """Acceleration, shape (D,)."""
+
+    @property
+    def phase(self) -> float:
+        """Phase ``x``."""
+
+    @property
+    def t(self) -> float:
+        """Time since the start (s)."""
+
+    @property
+    def goal(self) -> _F:
+        """The commanded goal, shape (D,)."""
+
+    @property
+    def current_goal(self) -> _F:
+        """The goal in use (the filtered one with a goal filter), shape (D,)."""
+
+    @property
+    def tau(self) -> float:
+        """Temporal scaling ``τ``."""
+
+    @property
+    def n_dims(self) -> int:
+        """The dimension D."""
+
+
+class OrientationRunner(Protocol):
+    """A running orientation DMP (:meth:`dmpkit.OrientationDMP.start`)."""
+
+    def step(
+        self,
+        dt: float,
+        q: ArrayLike | None = None,
+        omega: ArrayLike | None = None,
+        actual_q: ArrayLike | None = None,
+        coupling: ArrayLike | None = None,
+    ) -> None:
+        """Advance by ``dt`` seconds, optionally from the measured ``q`` (4,) and ``omega``
+        (3,), with the robot's ``actual_q`` (phase stopping) and a ``coupling`` (3,)."""
+
+    def step_into(
+        self,
+        dt: float,
+        out: _F,
+        q: ArrayLike | None = None,
+        omega: ArrayLike | None = None,
+        actual_q: ArrayLike | None = None,
+        coupling: ArrayLike | None = None,
+    ) -> None:
+        """:meth:`step`, then write ``quat, omega, omega_dot, phase`` into ``out`` (11,)."""
+
+    def set_goal(self, q_goal: ArrayLike) -> None:
+        """Change the goal orientation (4,) keeping ``Q`` and ``ω`` continuous."""
+
+    @property
+    def quat(self) -> _F:
+        """Orientation, shape (4,)."""
+
+    @property
+    def omega(self) -> _F:
+        """Angular velocity (world frame), shape (3,)."""
+
+    @property
+    def omega_dot(self) -> _F:
+        """Angular acceleration, shape (3,)."""
+
+    @property
+    def error(self) -> _F:
+        """Orientation error ``e_Q``, shape (3,)."""
+
+    @property
+    def phase(self) -> float:
+        """Phase ``x``."""
+
+    @property
+    def t(self) -> float:
+        """Time since the start (s)."""
+
+    @property
+    def goal(self) -> _F:
+        """The commanded goal orientation, shape (4,)."""
+
+    @property
+    def current_goal(self) -> _F:
+        """The goal orientation in use, shape (4,)."""
+
+    @property
+    def tau(self) -> float:
+        """Temporal scaling ``τ``."""
+
+
+class CartesianRunner(Protocol):
+    """A running Cartesian DMP (:meth:`dmpkit.CartesianDMP.start`): both parts on one phase."""
+
+    def step(
+        self,
+        dt: float,
+        y: ArrayLike | None = None,
+        yd: ArrayLike | None = None,
+        q: ArrayLike | None = None,
+        omega: ArrayLike | None = None,
+        actual: ArrayLike | None = None,
+        actual_q: ArrayLike | None = None,
+        coupling: ArrayLike | None = None,
+    ) -> None:
+        """Advance both parts by ``dt`` seconds, optionally in a closed loop (``coupling``
+        (6,): the position's term, then the orientation error system's)."""
+
+    def step_into(
+        self,
+        dt: float,
+        out: _F,
+        y: ArrayLike | None = None,
+        yd: ArrayLike | None = None,
+        q: ArrayLike | None = None,
+        omega: ArrayLike | None = None,
+        actual: ArrayLike | None = None,
+        actual_q: ArrayLike | None = None,
+        coupling: ArrayLike | None = None,
+    ) -> None:
+        """:meth:`step`, then write ``pos, vel, acc, quat, omega, omega_dot, phase`` (20,)."""
+
+    def set_goal(self, goal: ArrayLike, q_goal: ArrayLike) -> None:
+        """Change both goals."""
+
+    @property
+    def pos(self) -> _F:
+        """Position, shape (3,)."""
+
+    @property
+    def vel(self) -> _F:
+        """Velocity, shape (3,)."""
+
+    @property
+    def acc(self) -> _F:
+        """Acceleration, shape (3,)."""
+
+    @property
+    def quat(self) -> _F:
+        """Orientation, shape (4,)."""
+
+    @property
+    def omega(self) -> _F:
+        """Angular velocity, shape (3,)."""
+
+    @property
+    def omega_dot(self) -> _F:
+        """Angular acceleration, shape (3,)."""
+
+    @property
+    def phase(self) -> float:
+        """Phase ``x`` (shared by both parts)."""
+
+    @property
+    def t(self) -> float:
+        """Time since the start (s)."""
+
+    @property
+    def goal(self) -> _F:
+        """The commanded position goal, shape (3,)."""
+
+    @property
+    def q_goal(self) -> _F:
+        """The commanded orientation goal, shape (4,)."""
+
+    @property
+    def current_goal(self) -> _F:
+        """The position goal in use, shape (3,)."""
+
+    @property
+    def current_q_goal(self) -> _F:
+        """The orientation goal in use, shape (4,)."""
+
+    @property
+    def tau(self) -> float:
+        """Temporal scaling ``τ``."""
