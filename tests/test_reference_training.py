@@ -261,8 +261,9 @@ def test_orientation_fit_normalises_and_makes_sign_continuous():
 def test_time_grid_rounding():
     eng = _engine("bio")
     eng.fit(T, _demo(T, Y0, G))
-    assert len(eng.rollout(Y0, G, 0.25, duration=2.625)[0]) == 12  # K = floor(10.5 + 0.5) = 11
-    assert len(eng.rollout(Y0, G, 0.25, duration=2.5)[0]) == 11
+    # dt = 0.25 s is stable for RK4 only at these gains
+    assert len(eng.rollout(Y0, G, 0.25, duration=2.625, integrator="rk4")[0]) == 12  # K = 11
+    assert len(eng.rollout(Y0, G, 0.25, duration=2.5, integrator="rk4")[0]) == 11
     t, *_ = eng.rollout(Y0, G, 0.1, tau=2.4)  # K = round(1.2·2.4/(1.2·0.1)) = 24
     assert len(t) == 25 and np.array_equal(t, np.arange(25) * 0.1)
     for bad in [dict(dt=0.0), dict(dt=-1.0), dict(dt=0.1, tau=0.0), dict(dt=0.1, duration=-1.0)]:

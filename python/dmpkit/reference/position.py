@@ -216,7 +216,7 @@ class PositionEngine(EngineBase):
         tau=None,
         duration=None,
         rotation=None,
-        integrator="rk4",
+        integrator="euler",
         initial_velocity="zero",
         obstacles=None,
     ):
@@ -249,7 +249,7 @@ class PositionEngine(EngineBase):
         tau=None,
         duration=None,
         rotation=None,
-        integrator="rk4",
+        integrator="euler",
         initial_velocity="zero",
         weights=None,
     ):
@@ -285,7 +285,7 @@ class PositionEngine(EngineBase):
         goal,
         tau=None,
         rotation=None,
-        integrator="rk4",
+        integrator="euler",
         initial_velocity="zero",
         phase_stop=0.0,
         goal_filter=None,

@@ -77,8 +77,5 @@ pub use point::{
     Trajectory,
 };
 pub use rotation::{demo_plane_normal, free_rotation_nd, scaling_rotation, RotationSpec};
-pub use so3::{
-    angular_velocity, angular_velocity_acceleration, jl, jl_inv, quat_exp, quat_log, rodrigues,
-    Quat,
-};
+pub use so3::{angular_velocity, jl, jl_inv, quat_exp, quat_log, rodrigues, Quat};
 pub use system::Trained;

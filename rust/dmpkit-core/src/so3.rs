@@ -268,18 +268,6 @@ fn apply_jl(k: &JlCoefficients, phi: &Vector3<f64>, v: &Vector3<f64>) -> Vector3
     v + pxv * k.a + phi.cross(&pxv) * k.b
 }
 
-/// Angular velocity and acceleration (math.md §1):
-/// `ω̇ = J_l φ̈ + c₁ c (φ × φ̇) + c₂ c φ × (φ × φ̇) + b φ̇ × (φ × φ̇)`, `c = φᵀφ̇`.
-#[inline]
-pub fn angular_velocity_acceleration(
-    phi: Vector3<f64>,
-    phi_dot: Vector3<f64>,
-    phi_ddot: Vector3<f64>,
-) -> (Vector3<f64>, Vector3<f64>) {
-    let (_, w, wd) = error_outputs(-phi, -phi_dot, -phi_ddot);
-    (w, wd)
-}
-
 /// Makes a quaternion sequence sign-continuous in place: `Q_k ← −Q_k` when `Q_kᵀQ_{k−1} < 0`
 /// (math.md §6).
 pub fn make_sign_continuous(q: &mut [Quat]) {

@@ -450,12 +450,6 @@ where
         )
     }
 
-    /// `F(x)` into `out`.
-    #[inline]
-    pub fn forcing(&self, x: f64, out: &mut Vector<D>) {
-        self.basis.forcing(&self.weights, x, out)
-    }
-
     /// The start state of math.md §7: `y₀`, `x = 1`, `z₀` by `rule`.
     pub fn initial_state(&self, law: &Law<D>, y0: Vector<D>, rule: InitialVelocity) -> State<D> {
         let d = self.dim();
