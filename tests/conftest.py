@@ -1,76 +1,9 @@
-"""Shared demonstration data and quaternion helpers for test_errors.py and test_api.py."""
+"""pytest fixtures; the shared data and helpers are in helpers.py."""
 
 from __future__ import annotations
 
-import numpy as np
 import pytest
-
-BACKENDS = ["rust", "numpy"]
-N_KERNELS = 20  # small, so the NumPy backend stays fast
-
-
-def qmul(a, b):
-    """Hamilton product of (..., 4) quaternions, w x y z."""
-    a, b = np.asarray(a, float), np.asarray(b, float)
-    w1, x1, y1, z1 = np.moveaxis(a, -1, 0)
-    w2, x2, y2, z2 = np.moveaxis(b, -1, 0)
-    return np.stack(
-        [
-            w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
-            w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
-            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
-        ],
-        axis=-1,
-    )
-
-
-def qconj(q):
-    return np.asarray(q, float) * np.array([1.0, -1.0, -1.0, -1.0])
-
-
-def qexp(r):
-    """exp of (..., 3) vectors: [cos|r|, sin|r| r/|r|] (math.md §1); qexp(v/2) rotates by v."""
-    r = np.asarray(r, float)
-    th = np.linalg.norm(r, axis=-1, keepdims=True)
-    safe = np.where(th > 0, th, 1.0)
-    return np.concatenate([np.cos(th), np.sin(th) * r / safe], axis=-1)
-
-
-# 301 samples over 1.2 s: minimum-jerk progress plus a sine bump; start and goal differ in every
-# coordinate. The orientation demo is exp of a smooth rotation-vector curve.
-T = np.linspace(0.0, 1.2, 301)
-_S = T / T[-1]
-MJ = 10 * _S**3 - 15 * _S**4 + 6 * _S**5
-BUMP = np.sin(np.pi * _S)
-Y0 = np.array([0.1, -0.2, 0.3])
-G = np.array([0.6, 0.4, -0.1])
-Y = Y0 + MJ[:, None] * (G - Y0) + 0.05 * BUMP[:, None] * np.array([0.0, 1.0, 1.0])
-_R0 = np.array([0.1, 0.2, -0.1])
-_R1 = np.array([0.8, -0.4, 0.6])
-Q = qexp((_R0 + MJ[:, None] * (_R1 - _R0) + 0.1 * BUMP[:, None] * np.array([1.0, 0.0, -1.0])) / 2)
-Q0, QG = Q[0].copy(), Q[-1].copy()
-
-
-_CACHE: dict = {}
-
-
-def fitted(kind: str, backend: str, **params):
-    """A fitted PositionDMP / OrientationDMP / CartesianDMP on the demo, cached per arguments.
-    Rollouts and runners do not change a fitted model, so sharing it is safe."""
-    import dmpkit
-
-    key = (kind, backend, tuple(sorted(params.items())))
-    if key not in _CACHE:
-        params = {"n_kernels": N_KERNELS, **params}
-        if kind == "position":
-            m = dmpkit.PositionDMP(backend=backend, **params).fit(T, Y)
-        elif kind == "orientation":
-            m = dmpkit.OrientationDMP(backend=backend, **params).fit(T, Q)
-        else:
-            m = dmpkit.CartesianDMP(backend=backend, **params).fit(T, Y, Q)
-        _CACHE[key] = m
-    return _CACHE[key]
+from helpers import BACKENDS
 
 
 @pytest.fixture(params=BACKENDS)

@@ -11,7 +11,7 @@ import time
 
 import numpy as np
 import pytest
-from conftest import BACKENDS, N_KERNELS, Q0, QG, Y0, G, Q, T, Y, fitted, qconj, qexp, qmul
+from helpers import BACKENDS, N_KERNELS, Q0, QG, Y0, G, Q, T, Y, fitted, qconj, qexp, qmul
 
 import dmpkit
 from dmpkit import _constants, _core

@@ -13,7 +13,7 @@ import time
 
 import numpy as np
 import pytest
-from conftest import Q0, QG, Y0, G, Q, T, Y, qexp, qmul
+from helpers import Q0, QG, Y0, G, Q, T, Y, qexp, qmul
 
 import dmpkit
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import Q0, QG, Y0, G, Q, T, Y, fitted, qconj, qexp, qmul
+from helpers import Q0, QG, Y0, G, Q, T, Y, fitted, qconj, qexp, qmul
 
 import dmpkit
 from dmpkit import _constants

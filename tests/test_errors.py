@@ -10,7 +10,7 @@ import warnings
 
 import numpy as np
 import pytest
-from conftest import BACKENDS, BUMP, MJ, N_KERNELS, Q0, QG, Y0, G, Q, T, Y, fitted, qexp, qmul
+from helpers import BACKENDS, BUMP, MJ, N_KERNELS, Q0, QG, Y0, G, Q, T, Y, fitted, qexp, qmul
 
 import dmpkit
 from dmpkit import _core

@@ -16,7 +16,7 @@ import warnings
 
 import numpy as np
 import pytest
-from conftest import BACKENDS, Q0, QG, Y0, G, Q, T, Y, fitted
+from helpers import BACKENDS, Q0, QG, Y0, G, Q, T, Y, fitted
 
 import dmpkit
 from dmpkit import _core

@@ -16,7 +16,7 @@ import warnings
 
 import numpy as np
 import pytest
-from conftest import BACKENDS, N_KERNELS, Q0, QG, Y0, G, Q, T, Y, fitted
+from helpers import BACKENDS, N_KERNELS, Q0, QG, Y0, G, Q, T, Y, fitted
 
 import dmpkit
 from dmpkit import _validate
@@ -1032,7 +1032,7 @@ def _with_z_ratio(ratio):
 
 def _orientation_with_z_ratio(ratio):
     """An orientation demo whose initial error e_Q,0,d has |z| = ratio·||e_Q,0,d||."""
-    from conftest import BUMP, MJ, qexp, qmul
+    from helpers import BUMP, MJ, qexp, qmul
 
     e0 = np.array([0.6, -0.5, 0.0])
     e0[2] = ratio * np.linalg.norm(e0[:2]) / np.sqrt(1.0 - ratio**2)

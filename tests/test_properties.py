@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import qconj, qexp, qmul
+from helpers import qconj, qexp, qmul
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 

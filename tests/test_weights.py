@@ -8,7 +8,7 @@ import pickle
 
 import numpy as np
 import pytest
-from conftest import BACKENDS, N_KERNELS, Q0, QG, Y0, G, T, fitted
+from helpers import BACKENDS, N_KERNELS, Q0, QG, Y0, G, T, fitted
 
 import dmpkit
 
