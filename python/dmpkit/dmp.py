@@ -32,46 +32,6 @@ class DMPWarning(UserWarning):
     nearly equal start and goal coordinate, amplified more than 100x)."""
 
 
-_PARAMS_DOC = """
-    Parameters
-    ----------
-    n_kernels : int, default 100
-        Number of Gaussian kernels N >= 2, centres equally spaced in time (math.md §2).
-    alpha_z, beta_z : float, default 80, 20
-        Transformation-system gains (``alpha_z = 4 beta_z`` is critically damped).
-    alpha_x : float, default 4.61
-        Phase decay: ``x`` falls to ``exp(-alpha_x) ~ 0.01`` over the demonstration.
-    formulation : {"original", "bio", "global"}, default "global"
-        ``original``: Ijspeert et al. 2013, forcing scaled per axis by ``diag(g - y0)``
-        (eqs. 1, 4). ``bio``: Hoffmann et al. 2009 (eqs. 5, 6). ``global``: Koutras & Doulgeri
-        2020, forcing scaled by ``s_g R_g`` (eqs. 12, 16), the shape kept globally.
-    train : {"lwr", "ls"}, default "lwr"
-        Locally weighted regression (the paper's) or least squares (math.md §6).
-    ridge : float, default 0
-        Ridge regularisation lambda >= 0 for ``train="ls"``.
-    kernel_width : float, default 1
-        Scales every kernel's standard deviation (kappa of math.md §2).
-    backend : {"rust", "numpy"}, default "rust"
-        The compiled core, or the pure-NumPy reference (slow; for checking).
-"""
-
-_EXEC_DOC = """
-    dt : float, default 0.002
-        Integration step and sample spacing in seconds.
-    tau : float, optional
-        Temporal scaling; default the demo's ``tau_d`` (the demo's speed).
-    rotation : "free" or Workbench or Planar or ndarray (3, 3), default "free"
-        How ``global`` chooses R_g (math.md §5); ignored by ``original`` and ``bio``.
-    integrator : {"euler", "rk4"}, default "euler"
-        Forward Euler or classic RK4 with the phase exact at the stage times (math.md §7).
-    duration : float, optional
-        Length of the rollout in seconds; default ``T_d tau / tau_d``. The rollout has
-        ``K + 1`` samples, ``K = floor(duration / dt + 0.5)``.
-    initial_velocity : {"zero", "demo"}, default "zero"
-        ``z0 = 0``, or the demo's initial velocity mapped by the formulation (math.md §7).
-"""
-
-
 class _DMPBase:
     _engine_name = ""
 
@@ -453,8 +413,18 @@ class DMP(_DMPBase):
         starts, goals : array_like, shape (B, D) or (D,)
             One start and one goal per item (B may be 0); a single point (D,) is shared by
             every item.
-        dt, tau, rotation, integrator, duration, initial_velocity
-            As for :meth:`rollout`, shared by every item.
+        dt : float, default 0.002
+            Integration step and sample spacing in seconds, shared by every item.
+        tau : float, optional
+            Temporal scaling, shared; default the demo's ``tau_d``.
+        rotation : "free" or ndarray (D, D), or (D = 3) Workbench or Planar, default "free"
+            How ``global`` chooses ``R_g`` (each item's own, by the same rule).
+        integrator : {"euler", "rk4"}, default "euler"
+            Forward Euler or classic RK4 with the phase exact at the stage times.
+        duration : float, optional
+            Length of the rollouts in seconds; default ``T_d tau / tau_d``.
+        initial_velocity : {"zero", "demo"}, default "zero"
+            ``z0 = 0``, or the demo's initial velocity mapped by the formulation.
         weights : array_like, shape (B, N, D), optional
             One set of kernel weights per item (policy search over the weights): item ``b``
             is exactly ``self.with_weights(weights[b]).rollout(starts[b], goals[b], ...)``.
@@ -530,8 +500,15 @@ class DMP(_DMPBase):
         Parameters
         ----------
         start, goal : array_like, shape (D,)
-        tau, rotation, integrator, initial_velocity
-            As for :meth:`rollout`.
+            New start ``y0`` and goal ``g``.
+        tau : float, optional
+            Temporal scaling; default the demo's ``tau_d``.
+        rotation : "free" or ndarray (D, D), or (D = 3) Workbench or Planar, default "free"
+            How ``global`` chooses ``R_g``, as for :meth:`rollout`.
+        integrator : {"euler", "rk4"}, default "euler"
+            Forward Euler or classic RK4 with the phase exact at the stage times.
+        initial_velocity : {"zero", "demo"}, default "zero"
+            ``z0 = 0``, or the demo's initial velocity mapped by the formulation.
         phase_stop : float, default 0
             ``α_px >= 0``: the phase runs at ``τẋ = −α_x x / (1 + α_px ‖actual − y‖²)`` while
             the robot lags the DMP (0: off; try ``1e3``-``1e4`` for errors of centimetres).
@@ -568,8 +545,29 @@ class PositionDMP(DMP):
     choosing ``R_g`` the paper describes: ``rotation="free"`` (eq. 20), ``Workbench(normal)``
     (eqs. 22-23), ``Planar(exec_normal, demo_normal=None)`` (eq. 21) or a (3, 3) matrix.
 
-    Parameters and methods are those of :class:`DMP`, with shapes (T, 3) and (3,); rollouts are
+    The methods are those of :class:`DMP`, with shapes (T, 3) and (3,); rollouts are
     :class:`PositionTrajectory` and runners ``PositionRunner``.
+
+    Parameters
+    ----------
+    n_kernels : int, default 100
+        Number of Gaussian kernels N >= 2, centres equally spaced in time (math.md §2).
+    alpha_z, beta_z : float, default 80, 20
+        Transformation-system gains (``alpha_z = 4 beta_z`` is critically damped).
+    alpha_x : float, default 4.61
+        Phase decay: ``x`` falls to ``exp(-alpha_x) ~ 0.01`` over the demonstration.
+    formulation : {"original", "bio", "global"}, default "global"
+        ``original``: Ijspeert et al. 2013, forcing scaled per axis by ``diag(g - y0)``
+        (eqs. 1, 4). ``bio``: Hoffmann et al. 2009 (eqs. 5, 6). ``global``: Koutras & Doulgeri
+        2020, forcing scaled by ``s_g R_g`` (eqs. 12, 16), the shape kept globally.
+    train : {"lwr", "ls"}, default "lwr"
+        Locally weighted regression (the paper's) or least squares (math.md §6).
+    ridge : float, default 0
+        Ridge regularisation lambda >= 0 for ``train="ls"``.
+    kernel_width : float, default 1
+        Scales every kernel's standard deviation (kappa of math.md §2).
+    backend : {"rust", "numpy"}, default "rust"
+        The compiled core, or the pure-NumPy reference (slow; for checking).
 
     Examples
     --------
@@ -589,13 +587,33 @@ class PositionDMP(DMP):
 
 
 class OrientationDMP(_DMPBase):
-    __doc__ = (
-        """A unit-quaternion orientation DMP (math.md §4, 6, 7). Quaternions are ``w, x, y, z``.
+    """A unit-quaternion orientation DMP (math.md §4, 6, 7); quaternions are ``w, x, y, z``.
+
     The demonstration may contain sign flips (they are removed); it may turn more than half a
     turn (the long way is kept by ``branch="demo"``).
-"""
-        + _PARAMS_DOC
-    )
+
+    Parameters
+    ----------
+    n_kernels : int, default 100
+        Number of Gaussian kernels N >= 2, centres equally spaced in time (math.md §2).
+    alpha_z, beta_z : float, default 80, 20
+        Transformation-system gains (``alpha_z = 4 beta_z`` is critically damped).
+    alpha_x : float, default 4.61
+        Phase decay: ``x`` falls to ``exp(-alpha_x) ~ 0.01`` over the demonstration.
+    formulation : {"original", "bio", "global"}, default "global"
+        ``original``: Ijspeert et al. 2013, forcing scaled per axis by ``diag(g - y0)``
+        (eqs. 1, 4). ``bio``: Hoffmann et al. 2009 (eqs. 5, 6). ``global``: Koutras & Doulgeri
+        2020, forcing scaled by ``s_g R_g`` (eqs. 12, 16), the shape kept globally.
+    train : {"lwr", "ls"}, default "lwr"
+        Locally weighted regression (the paper's) or least squares (math.md §6).
+    ridge : float, default 0
+        Ridge regularisation lambda >= 0 for ``train="ls"``.
+    kernel_width : float, default 1
+        Scales every kernel's standard deviation (kappa of math.md §2).
+    backend : {"rust", "numpy"}, default "rust"
+        The compiled core, or the pure-NumPy reference (slow; for checking).
+    """
+
     _engine_name = "OrientationEngine"
 
     def fit(self, t: Any, q: Any, tau: float | None = None) -> OrientationDMP:
@@ -673,7 +691,27 @@ class OrientationDMP(_DMPBase):
         Parameters
         ----------
         q_start, q_goal : array_like, shape (4,)
-            Quaternions ``w, x, y, z``.
+            Quaternions ``w, x, y, z`` (normalised here).
+        dt : float, default 0.002
+            Integration step and sample spacing in seconds.
+        tau : float, optional
+            Temporal scaling; default the demo's ``tau_d`` (the demo's speed).
+        rotation : "free" or Workbench or Planar or ndarray (3, 3), default "free"
+            How ``global`` chooses ``R_g`` (math.md §5); ignored by ``original`` and ``bio``.
+        integrator : {"euler", "rk4"}, default "euler"
+            Forward Euler or classic RK4 with the phase exact at the stage times (math.md §7).
+        duration : float, optional
+            Length of the rollout in seconds; default ``T_d tau / tau_d``. The rollout has
+            ``K + 1`` samples, ``K = floor(duration / dt + 0.5)``.
+        initial_velocity : {"zero", "demo"}, default "zero"
+            ``z0 = 0``, or the demo's initial velocity mapped by the formulation (math.md §7).
+        branch : {"demo", "short", "long"}, default "demo"
+            Turn the short way, the long way, or as the demonstration did (math.md §7).
+
+        Returns
+        -------
+        OrientationTrajectory
+            ``t``, ``quat`` (K+1, 4), ``omega``, ``omega_dot``, ``error`` (K+1, 3), ``phase``.
         """
         dt_, tau_, dur, integ, iv = self._exec(dt, tau, duration, integrator, initial_velocity)
         out = self._engine.rollout(
@@ -688,21 +726,6 @@ class OrientationDMP(_DMPBase):
             v.option(branch, "branch", BRANCHES),
         )
         return OrientationTrajectory(*out)
-
-    rollout.__doc__ = (
-        (rollout.__doc__ or "")
-        + _EXEC_DOC
-        + (
-            """    branch : {"demo", "short", "long"}, default "demo"
-            Turn the short way, the long way, or as the demonstration did (math.md §7).
-
-        Returns
-        -------
-        OrientationTrajectory
-            ``t``, ``quat`` (K+1, 4), ``omega``, ``omega_dot``, ``error`` (K+1, 3), ``phase``.
-        """
-        )
-    )
 
     def rollout_batch(
         self,
@@ -724,6 +747,21 @@ class OrientationDMP(_DMPBase):
         ----------
         q_starts, q_goals : array_like, shape (B, 4) or (4,)
             ``w, x, y, z``; a single quaternion (4,) is shared by every item.
+        dt : float, default 0.002
+            Integration step and sample spacing in seconds, shared by every item.
+        tau : float, optional
+            Temporal scaling; default the demo's ``tau_d`` (the demo's speed).
+        rotation : "free" or Workbench or Planar or ndarray (3, 3), default "free"
+            How ``global`` chooses ``R_g`` (math.md §5); ignored by ``original`` and ``bio``.
+        integrator : {"euler", "rk4"}, default "euler"
+            Forward Euler or classic RK4 with the phase exact at the stage times (math.md §7).
+        duration : float, optional
+            Length of the rollout in seconds; default ``T_d tau / tau_d``. The rollout has
+            ``K + 1`` samples, ``K = floor(duration / dt + 0.5)``.
+        initial_velocity : {"zero", "demo"}, default "zero"
+            ``z0 = 0``, or the demo's initial velocity mapped by the formulation (math.md §7).
+        branch : {"demo", "short", "long"}, default "demo"
+            Turn the short way, the long way, or as the demonstration did (math.md §7).
         weights : array_like, shape (B, N, 3), optional
             One set of kernel weights per item, as in :meth:`DMP.rollout_batch`.
 
@@ -759,8 +797,18 @@ class OrientationDMP(_DMPBase):
         return OrientationTrajectory(*out)
 
     def with_weights(self, weights: Any) -> OrientationDMP:
-        """A copy of this model with other kernel weights ``(N, 3)`` (see
-        :meth:`DMP.with_weights`)."""
+        """A copy of this model with other kernel weights (see :meth:`DMP.with_weights`).
+
+        Parameters
+        ----------
+        weights : array_like, shape (N, 3)
+            As :attr:`weights` (one row per kernel).
+
+        Returns
+        -------
+        OrientationDMP
+            A model of this class; this one is unchanged.
+        """
         self._require_fit()
         w = v.as_weights(weights, "weights", (self._n_kernels, 3))
         return self._with_engine(self._engine.with_weights(w))  # type: ignore[no-any-return]
@@ -788,8 +836,34 @@ class OrientationDMP(_DMPBase):
         (4,) ``w, x, y, z`` and angular velocity ``omega`` (3,) the step starts from; the
         robot's ``actual_q`` (4,), whose angle to the DMP's orientation drives phase stopping;
         a ``coupling`` (3,) added to the error system's ``τż`` (``e_Q = 2 log(Q_g' ⊗ Q̄)``).
-        ``phase_stop`` and ``goal_filter`` as for :meth:`DMP.start`; the filtered goal turns
-        toward the commanded one along the geodesic (``run.current_goal``)."""
+        The filtered goal turns toward the commanded one along the geodesic
+        (``run.current_goal``).
+
+        Parameters
+        ----------
+        q_start, q_goal : array_like, shape (4,)
+            Quaternions ``w, x, y, z``.
+        tau : float, optional
+            Temporal scaling; default the demo's ``tau_d`` (the demo's speed).
+        rotation : "free" or Workbench or Planar or ndarray (3, 3), default "free"
+            How ``global`` chooses ``R_g`` (math.md §5); ignored by ``original`` and ``bio``.
+        integrator : {"euler", "rk4"}, default "euler"
+            Forward Euler or classic RK4 with the phase exact at the stage times (math.md §7).
+        initial_velocity : {"zero", "demo"}, default "zero"
+            ``z0 = 0``, or the demo's initial velocity mapped by the formulation (math.md §7).
+        branch : {"demo", "short", "long"}, default "demo"
+            Turn the short way, the long way, or as the demonstration did (math.md §7).
+        phase_stop : float, default 0
+            ``alpha_px >= 0`` of phase stopping (docs/math.md §11); 0: off.
+        goal_filter : float, optional
+            ``alpha_g > 0`` of the goal filter (docs/math.md §11); default: a goal change acts at
+            once.
+
+        Returns
+        -------
+        OrientationRunner
+            The runner of the backend (:class:`dmpkit.runners.OrientationRunner`).
+        """
         tau_, integ, iv = self._start_options(tau, integrator, initial_velocity)
         return self._engine.start(
             v.as_quat(q_start, "q_start"),
@@ -811,14 +885,34 @@ def _pair(rotation: Any) -> tuple[Any, Any]:
 
 
 class CartesianDMP(_DMPBase):
-    __doc__ = (
-        """Position and orientation DMPs sharing one phase, one tau and one time grid (the
-    paper's Cartesian DMP). ``rotation=`` is one spec for both parts or a pair
+    """Position and orientation DMPs sharing one phase, one tau and one time grid.
+
+    The paper's Cartesian DMP. ``rotation=`` is one spec for both parts or a pair
     ``(position_rotation, orientation_rotation)``; for orientation the directions live in
     rotation-vector space (math.md §5).
-"""
-        + _PARAMS_DOC
-    )
+
+    Parameters
+    ----------
+    n_kernels : int, default 100
+        Number of Gaussian kernels N >= 2, centres equally spaced in time (math.md §2).
+    alpha_z, beta_z : float, default 80, 20
+        Transformation-system gains (``alpha_z = 4 beta_z`` is critically damped).
+    alpha_x : float, default 4.61
+        Phase decay: ``x`` falls to ``exp(-alpha_x) ~ 0.01`` over the demonstration.
+    formulation : {"original", "bio", "global"}, default "global"
+        ``original``: Ijspeert et al. 2013, forcing scaled per axis by ``diag(g - y0)``
+        (eqs. 1, 4). ``bio``: Hoffmann et al. 2009 (eqs. 5, 6). ``global``: Koutras & Doulgeri
+        2020, forcing scaled by ``s_g R_g`` (eqs. 12, 16), the shape kept globally.
+    train : {"lwr", "ls"}, default "lwr"
+        Locally weighted regression (the paper's) or least squares (math.md §6).
+    ridge : float, default 0
+        Ridge regularisation lambda >= 0 for ``train="ls"``.
+    kernel_width : float, default 1
+        Scales every kernel's standard deviation (kappa of math.md §2).
+    backend : {"rust", "numpy"}, default "rust"
+        The compiled core, or the pure-NumPy reference (slow; for checking).
+    """
+
     _engine_name = "CartesianEngine"
 
     def _part(self) -> Any:
@@ -841,6 +935,11 @@ class CartesianDMP(_DMPBase):
         ----------
         position, orientation : array_like, shape (N, 3), optional
             As :attr:`weights` and :attr:`orientation_weights`; ``None`` keeps the part's own.
+
+        Returns
+        -------
+        CartesianDMP
+            A model of this class; this one is unchanged.
         """
         self._require_fit()
         n = self._n_kernels
@@ -868,7 +967,9 @@ class CartesianDMP(_DMPBase):
         q : array_like, shape (T, 4)
             Quaternions ``w, x, y, z``.
         y_dot, y_ddot : array_like, shape (T, 3), optional
+            Velocities and accelerations; default ``numpy.gradient`` (second order) of ``y``.
         tau : float, optional
+            The demonstration's time constant ``tau_d``; default its duration.
 
         Returns
         -------
@@ -923,7 +1024,25 @@ class CartesianDMP(_DMPBase):
         Parameters
         ----------
         start, goal : array_like, shape (3,)
-        q_start, q_goal : array_like, shape (4,), ``w, x, y, z``
+            New start and goal positions.
+        q_start, q_goal : array_like, shape (4,)
+            New start and goal orientations, ``w, x, y, z``.
+        dt : float, default 0.002
+            Integration step and sample spacing in seconds.
+        tau : float, optional
+            Temporal scaling; default the demo's ``tau_d`` (the demo's speed).
+        rotation : spec or (position spec, orientation spec), default "free"
+            How ``global`` chooses ``R_g`` (math.md §5): one spec ("free", Workbench, Planar, a
+            (3, 3) matrix) for both parts, or a pair; ignored by ``original`` and ``bio``.
+        integrator : {"euler", "rk4"}, default "euler"
+            Forward Euler or classic RK4 with the phase exact at the stage times (math.md §7).
+        duration : float, optional
+            Length of the rollout in seconds; default ``T_d tau / tau_d``. The rollout has
+            ``K + 1`` samples, ``K = floor(duration / dt + 0.5)``.
+        initial_velocity : {"zero", "demo"}, default "zero"
+            ``z0 = 0``, or the demo's initial velocity mapped by the formulation (math.md §7).
+        branch : {"demo", "short", "long"}, default "demo"
+            Turn the short way, the long way, or as the demonstration did (math.md §7).
         obstacles : Obstacles or array_like (M, 3), optional
             Point obstacles the position steers around (docs/math.md §11).
 
@@ -978,7 +1097,37 @@ class CartesianDMP(_DMPBase):
         then the orientation error system's. Phase stopping acts on the one phase by
         ``1 + α_px(‖actual − y‖² + θ²)``, ``θ`` the angle (rad) between ``actual_q`` and the
         DMP's orientation (metres and radians weigh alike: scale ``phase_stop`` to the task).
-        ``goal_filter`` filters both goals; ``obstacles`` steer the position."""
+        ``goal_filter`` filters both goals; ``obstacles`` steer the position.
+
+        Parameters
+        ----------
+        start, goal : array_like, shape (3,)
+            New start and goal positions.
+        q_start, q_goal : array_like, shape (4,)
+            New start and goal orientations, ``w, x, y, z``.
+        tau : float, optional
+            Temporal scaling; default the demo's ``tau_d`` (the demo's speed).
+        rotation : spec or (position spec, orientation spec), default "free"
+            How ``global`` chooses ``R_g`` (math.md §5): one spec ("free", Workbench, Planar, a
+            (3, 3) matrix) for both parts, or a pair; ignored by ``original`` and ``bio``.
+        integrator : {"euler", "rk4"}, default "euler"
+            Forward Euler or classic RK4 with the phase exact at the stage times (math.md §7).
+        initial_velocity : {"zero", "demo"}, default "zero"
+            ``z0 = 0``, or the demo's initial velocity mapped by the formulation (math.md §7).
+        branch : {"demo", "short", "long"}, default "demo"
+            Turn the short way, the long way, or as the demonstration did (math.md §7).
+        phase_stop : float, default 0
+            ``alpha_px >= 0`` of phase stopping on the one phase (docs/math.md §11); 0: off.
+        goal_filter : float, optional
+            ``alpha_g > 0`` of the goal filter of both parts (docs/math.md §11).
+        obstacles : Obstacles or array_like (M, 3), optional
+            Point obstacles the position steers around.
+
+        Returns
+        -------
+        CartesianRunner
+            The runner of the backend (:class:`dmpkit.runners.CartesianRunner`).
+        """
         tau_, integ, iv = self._start_options(tau, integrator, initial_velocity)
         pr, orr = _pair(rotation)
         return self._engine.start(

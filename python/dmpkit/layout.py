@@ -12,18 +12,18 @@ __all__ = ["CARTESIAN", "ORIENTATION", "POSITION", "StateLayout", "point"]
 class StateLayout:
     """The slices of a runner's state buffer; ``None`` for what the runner does not have.
 
-    Attributes
+    Parameters
     ----------
     size : int
         Length of the buffer ``out`` of ``step_into(dt, out)``.
+    phase : int
+        Index of the phase ``x``.
     pos, vel, acc : slice or None
         Position ``y``, velocity ``z/τ`` and acceleration ``τż/τ²`` (D values each).
     quat : slice or None
         Orientation (4 values, ``w, x, y, z``).
     omega, omega_dot : slice or None
         World-frame angular velocity and acceleration (3 values each).
-    phase : int
-        Index of the phase ``x``.
     """
 
     size: int
@@ -37,8 +37,18 @@ class StateLayout:
 
 
 def point(d: int) -> StateLayout:
-    """The layout of a point runner of dimension ``d`` (``DMP``, ``PositionDMP``):
-    ``pos, vel, acc`` (D each), then the phase; ``3d + 1`` values."""
+    """The layout of a point runner of dimension ``d`` (``DMP``, ``PositionDMP``).
+
+    Parameters
+    ----------
+    d : int
+        The dimension D of the DMP.
+
+    Returns
+    -------
+    StateLayout
+        ``pos, vel, acc`` (D values each), then the phase: ``3d + 1`` values.
+    """
     return StateLayout(
         size=3 * d + 1,
         pos=slice(0, d),

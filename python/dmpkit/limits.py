@@ -22,7 +22,13 @@ __all__ = ["get_memory_limit", "set_memory_limit", "memory_limit", "check_bytes"
 
 
 def get_memory_limit() -> int:
-    """The current limit, in bytes (default ``2**31``, 2 GiB)."""
+    """The current limit, in bytes (default ``2**31``, 2 GiB).
+
+    Returns
+    -------
+    int
+        The bytes one call may allocate for its results and work arrays.
+    """
     return int(_core.get_memory_limit())
 
 
@@ -33,6 +39,11 @@ def set_memory_limit(nbytes: int) -> int:
     ----------
     nbytes : int
         Bytes one call may allocate, ``1 <= nbytes < 2**64``.
+
+    Returns
+    -------
+    int
+        The previous limit, in bytes.
 
     Raises
     ------
@@ -48,7 +59,18 @@ def set_memory_limit(nbytes: int) -> int:
 
 @contextlib.contextmanager
 def memory_limit(nbytes: int) -> Iterator[None]:
-    """Use another limit inside a ``with`` block (restored on exit, also on error)."""
+    """Use another limit inside a ``with`` block (restored on exit, also on error).
+
+    Parameters
+    ----------
+    nbytes : int
+        Bytes one call may allocate inside the block, ``1 <= nbytes < 2**64``.
+
+    Yields
+    ------
+    None
+        The block runs with the limit set.
+    """
     previous = set_memory_limit(nbytes)
     try:
         yield

@@ -120,6 +120,7 @@ def plane_deviation(positions: Any, point: Any, normal: Any) -> float:
     Parameters
     ----------
     positions : array_like, shape (T, 3)
+        Points of the path, one row per sample (e.g. end-effector positions, m).
     point : array_like, shape (3,)
         Any point of the plane.
     normal : array_like, shape (3,)
@@ -141,6 +142,7 @@ def workbench_penetration(positions: Any, point: Any, normal: Any) -> float:
     Parameters
     ----------
     positions : array_like, shape (T, 3)
+        Points of the path, one row per sample (e.g. end-effector positions, m).
     point : array_like, shape (3,)
         A point of the workbench surface.
     normal : array_like, shape (3,)
@@ -226,10 +228,15 @@ def initial_orientation_error(q_start: Any, q_goal: Any, long_way: bool = False)
     q_start, q_goal : array_like, shape (4,)
         Quaternions ``w, x, y, z`` (normalised here).
     long_way : bool, default False
+        Return the long-way rotation vector (norm >= pi) instead of the short-way one (norm
+        <= pi); the two have opposite directions and norms adding up to 2 pi (both are 0 when
+        the orientations are equal).
 
     Returns
     -------
     ndarray, shape (3,)
+        ``e_Q,0`` (rad), the world-frame rotation vector turning ``q_start`` into ``q_goal``:
+        its direction is the rotation axis and its norm the angle.
     """
     g = quat_normalize(as_quat(q_goal, "q_goal"))
     p = quat_mul(g, quat_conj(quat_normalize(as_quat(q_start, "q_start"))))
@@ -257,6 +264,14 @@ def global_scaling(
     s_g : float
         ``||new_dir|| / ||demo_dir||``.
     R_g : ndarray, shape (3, 3)
+        Proper rotation matrix with ``R_g n_d = n`` (``n_d``, ``n`` the unit directions of
+        ``demo_dir`` and ``new_dir``): with ``"free"`` the minimal one (about ``n_d x n``),
+        otherwise the one ``rotation`` prescribes (:func:`dmpkit.scaling_rotation`).
+
+    Raises
+    ------
+    DMPError
+        ``demo_dir`` or ``new_dir`` is zero or not finite, or ``rotation`` is invalid.
     """
     d = as_vector(demo_dir, "demo_dir")
     n = as_vector(new_dir, "new_dir")
@@ -272,12 +287,16 @@ def axis_angle(rotation_matrix: Any) -> tuple[np.ndarray, float]:
     Parameters
     ----------
     rotation_matrix : array_like, shape (3, 3)
+        A proper rotation matrix ``R`` (finite; orthonormality is not checked).
 
     Returns
     -------
     axis : ndarray, shape (3,)
-        Unit axis (``[0, 0, 1]`` for the identity).
+        Unit axis (``[0, 0, 1]`` for the identity), from the skew part ``R - Rᵀ``; for a half
+        turn (where that part vanishes), from the largest column of ``R + I`` (sign arbitrary).
     angle : float
+        Rotation angle about ``axis`` (rad), in ``[0, pi]``:
+        ``atan2(‖vee(R - Rᵀ)‖ / 2, (trace R - 1) / 2)``.
     """
     r = as_array(rotation_matrix, "rotation_matrix")
     if r.shape != (3, 3):

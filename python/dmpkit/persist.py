@@ -36,6 +36,11 @@ def dumps(dmp: Any) -> str:
     ----------
     dmp : DMP or PositionDMP or OrientationDMP or CartesianDMP
         Fitted or not.
+
+    Returns
+    -------
+    str
+        The document; :func:`loads` reads it back.
     """
     return str(dmp.to_json())
 
@@ -80,10 +85,13 @@ def loads(text: str, backend: Backend = "rust") -> DMP | OrientationDMP | Cartes
     text : str
         The document; a leading byte-order mark (U+FEFF) is ignored.
     backend : {"rust", "numpy"}
+        The engine of the loaded model.
 
     Returns
     -------
     DMP or PositionDMP or OrientationDMP or CartesianDMP
+        The model of the document's kind, on ``backend``; its rollouts are those of the saved
+        model, bit for bit.
 
     Raises
     ------
@@ -122,11 +130,15 @@ def load(path: PathLike, backend: Backend = "rust") -> DMP | OrientationDMP | Ca
     Parameters
     ----------
     path : str or path-like
+        The file written by :func:`save`.
     backend : {"rust", "numpy"}
+        The engine of the loaded model.
 
     Returns
     -------
     DMP or PositionDMP or OrientationDMP or CartesianDMP
+        The model of the document's kind, on ``backend``; its rollouts are those of the saved
+        model, bit for bit.
 
     Raises
     ------

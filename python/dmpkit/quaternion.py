@@ -75,6 +75,7 @@ def quat_mul(p, q) -> np.ndarray:
     Returns
     -------
     numpy.ndarray, shape (..., 4)
+        ``p ⊗ q``: the rotation ``q`` followed by ``p``.
     """
     p = np.asarray(p, dtype=np.float64)
     q = np.asarray(q, dtype=np.float64)
@@ -92,14 +93,36 @@ def quat_mul(p, q) -> np.ndarray:
 
 
 def quat_conj(q) -> np.ndarray:
-    """Conjugate ``Q̄ = [eta, -eps]`` of quaternions of shape (..., 4)."""
+    """Conjugate ``Q̄ = [eta, -eps]`` (the inverse rotation of a unit quaternion).
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 4)
+        Quaternions ``w, x, y, z``.
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 4)
+        A copy with the vector part negated.
+    """
     q = np.array(q, dtype=np.float64)
     q[..., 1:] = -q[..., 1:]
     return q
 
 
 def quat_normalize(q) -> np.ndarray:
-    """Quaternions of shape (..., 4) divided by their norms (no threshold check here)."""
+    """Quaternions divided by their norms (no threshold check here).
+
+    Parameters
+    ----------
+    q : array_like, shape (..., 4)
+        Quaternions ``w, x, y, z``, none of norm 0.
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 4)
+        Unit quaternions.
+    """
     q = np.asarray(q, dtype=np.float64)
     return q / np.linalg.norm(q, axis=-1, keepdims=True)
 
@@ -110,6 +133,7 @@ def make_sign_continuous(q) -> np.ndarray:
     Parameters
     ----------
     q : array_like, shape (T, 4)
+        A quaternion sequence ``w, x, y, z`` (a demonstration's samples).
 
     Returns
     -------
@@ -137,6 +161,7 @@ def rotation_to_quat(r: Any) -> np.ndarray:
     Returns
     -------
     ndarray, shape (4,)
+        The unit quaternion with a non-negative scalar part.
     """
     m = as_array(r, "r")
     if m.shape != (3, 3):
@@ -164,7 +189,18 @@ def rotation_to_quat(r: Any) -> np.ndarray:
 
 
 def quat_to_rotation(q: Any) -> np.ndarray:
-    """Rotation matrix of a quaternion ``w, x, y, z`` (normalised first). Shape (3, 3)."""
+    """Rotation matrix of a quaternion (normalised first).
+
+    Parameters
+    ----------
+    q : array_like, shape (4,)
+        A quaternion ``w, x, y, z`` of norm at least 1e-6.
+
+    Returns
+    -------
+    ndarray, shape (3, 3)
+        The proper rotation matrix ``R`` with ``R v = q ⊗ [0, v] ⊗ q̄``.
+    """
     a = as_vector(q, "q", 4)
     n = float(np.linalg.norm(a))
     if n < 1e-6:

@@ -28,8 +28,19 @@ class PointRunner(Protocol):
         actual: ArrayLike | None = None,
         coupling: ArrayLike | None = None,
     ) -> None:
-        """Advance by ``dt`` seconds, optionally from the measured ``y``, ``yd`` (D,), with the
-        robot's ``actual`` position (phase stopping) and a ``coupling`` (D,) over the step."""
+        """Advance by ``dt`` seconds, optionally in a closed loop (docs/math.md §11).
+
+        Parameters
+        ----------
+        dt : float
+            The step (s), > 0.
+        y, yd : array_like, shape (D,), optional
+            The measured position and velocity the step starts from (default: the runner's own).
+        actual : array_like, shape (D,), optional
+            The robot's actual position; drives phase stopping.
+        coupling : array_like, shape (D,), optional
+            A term added to ``τż`` over this step.
+        """
 
     def step_into(
         self,
@@ -40,10 +51,30 @@ class PointRunner(Protocol):
         actual: ArrayLike | None = None,
         coupling: ArrayLike | None = None,
     ) -> None:
-        """:meth:`step`, then write ``pos, vel, acc, phase`` into ``out`` of shape (3D + 1,)."""
+        """:meth:`step`, then write ``pos, vel, acc, phase`` into ``out``.
+
+        Parameters
+        ----------
+        dt : float
+            The step (s), > 0.
+        out : ndarray of float64, shape (3D + 1,)
+            The buffer written, laid out as :mod:`dmpkit.layout` says.
+        y, yd : array_like, shape (D,), optional
+            The measured position and velocity the step starts from (default: the runner's own).
+        actual : array_like, shape (D,), optional
+            The robot's actual position; drives phase stopping.
+        coupling : array_like, shape (D,), optional
+            A term added to ``τż`` over this step.
+        """
 
     def set_goal(self, goal: ArrayLike) -> None:
-        """Change the goal (D,); with a goal filter, the commanded goal."""
+        """Change the goal; with a goal filter, the commanded goal.
+
+        Parameters
+        ----------
+        goal : array_like, shape (D,)
+            The new goal.
+        """
 
     @property
     def pos(self) -> _F:
@@ -93,8 +124,21 @@ class OrientationRunner(Protocol):
         actual_q: ArrayLike | None = None,
         coupling: ArrayLike | None = None,
     ) -> None:
-        """Advance by ``dt`` seconds, optionally from the measured ``q`` (4,) and ``omega``
-        (3,), with the robot's ``actual_q`` (phase stopping) and a ``coupling`` (3,)."""
+        """Advance by ``dt`` seconds, optionally in a closed loop (docs/math.md §11).
+
+        Parameters
+        ----------
+        dt : float
+            The step (s), > 0.
+        q : array_like, shape (4,), optional
+            The measured orientation ``w, x, y, z`` the step starts from.
+        omega : array_like, shape (3,), optional
+            The measured angular velocity (world frame, rad/s).
+        actual_q : array_like, shape (4,), optional
+            The robot's actual orientation; its angle to the DMP's drives phase stopping.
+        coupling : array_like, shape (3,), optional
+            A term added to the orientation error system's ``τż`` over this step.
+        """
 
     def step_into(
         self,
@@ -105,10 +149,32 @@ class OrientationRunner(Protocol):
         actual_q: ArrayLike | None = None,
         coupling: ArrayLike | None = None,
     ) -> None:
-        """:meth:`step`, then write ``quat, omega, omega_dot, phase`` into ``out`` (11,)."""
+        """:meth:`step`, then write ``quat, omega, omega_dot, phase`` into ``out``.
+
+        Parameters
+        ----------
+        dt : float
+            The step (s), > 0.
+        out : ndarray of float64, shape (11,)
+            The buffer written, laid out as :mod:`dmpkit.layout` says.
+        q : array_like, shape (4,), optional
+            The measured orientation ``w, x, y, z`` the step starts from.
+        omega : array_like, shape (3,), optional
+            The measured angular velocity (world frame, rad/s).
+        actual_q : array_like, shape (4,), optional
+            The robot's actual orientation; its angle to the DMP's drives phase stopping.
+        coupling : array_like, shape (3,), optional
+            A term added to the orientation error system's ``τż`` over this step.
+        """
 
     def set_goal(self, q_goal: ArrayLike) -> None:
-        """Change the goal orientation (4,) keeping ``Q`` and ``ω`` continuous."""
+        """Change the goal orientation keeping ``Q`` and ``ω`` continuous.
+
+        Parameters
+        ----------
+        q_goal : array_like, shape (4,)
+            The new goal, ``w, x, y, z``.
+        """
 
     @property
     def quat(self) -> _F:
@@ -161,8 +227,25 @@ class CartesianRunner(Protocol):
         actual_q: ArrayLike | None = None,
         coupling: ArrayLike | None = None,
     ) -> None:
-        """Advance both parts by ``dt`` seconds, optionally in a closed loop (``coupling``
-        (6,): the position's term, then the orientation error system's)."""
+        """Advance both parts by ``dt`` seconds, optionally in a closed loop.
+
+        Parameters
+        ----------
+        dt : float
+            The step (s), > 0.
+        y, yd : array_like, shape (3,), optional
+            The measured position and velocity the step starts from.
+        q : array_like, shape (4,), optional
+            The measured orientation ``w, x, y, z``.
+        omega : array_like, shape (3,), optional
+            The measured angular velocity (world frame, rad/s).
+        actual : array_like, shape (3,), optional
+            The robot's actual position (phase stopping).
+        actual_q : array_like, shape (4,), optional
+            The robot's actual orientation (phase stopping).
+        coupling : array_like, shape (6,), optional
+            Terms added over this step: the position's ``τż``, then the orientation error system's.
+        """
 
     def step_into(
         self,
@@ -176,10 +259,38 @@ class CartesianRunner(Protocol):
         actual_q: ArrayLike | None = None,
         coupling: ArrayLike | None = None,
     ) -> None:
-        """:meth:`step`, then write ``pos, vel, acc, quat, omega, omega_dot, phase`` (20,)."""
+        """:meth:`step`, then write ``pos, vel, acc, quat, omega, omega_dot, phase``.
+
+        Parameters
+        ----------
+        dt : float
+            The step (s), > 0.
+        out : ndarray of float64, shape (20,)
+            The buffer written, laid out as :mod:`dmpkit.layout` says.
+        y, yd : array_like, shape (3,), optional
+            The measured position and velocity the step starts from.
+        q : array_like, shape (4,), optional
+            The measured orientation ``w, x, y, z``.
+        omega : array_like, shape (3,), optional
+            The measured angular velocity (world frame, rad/s).
+        actual : array_like, shape (3,), optional
+            The robot's actual position (phase stopping).
+        actual_q : array_like, shape (4,), optional
+            The robot's actual orientation (phase stopping).
+        coupling : array_like, shape (6,), optional
+            Terms added over this step: the position's ``τż``, then the orientation error system's.
+        """
 
     def set_goal(self, goal: ArrayLike, q_goal: ArrayLike) -> None:
-        """Change both goals."""
+        """Change both goals (each as its part's ``set_goal``).
+
+        Parameters
+        ----------
+        goal : array_like, shape (3,)
+            The new position goal.
+        q_goal : array_like, shape (4,)
+            The new orientation goal, ``w, x, y, z``.
+        """
 
     @property
     def pos(self) -> _F:

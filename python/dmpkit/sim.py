@@ -58,6 +58,19 @@ def iiwa_urdf() -> str:
     Its joint ranges are the iiwa's (±170, ±120, ±170, ±120, ±170, ±120, ±175 deg); its
     ``<limit velocity>`` is a placeholder (10 rad/s for every joint): give real speed limits to
     :class:`~dmpkit.robots.URDFRobot` (``velocity_limits=``) when they matter.
+
+    Returns
+    -------
+    str
+        Absolute path of ``kuka_iiwa/model.urdf`` in the installed ``pybullet_data`` package
+        (7 revolute joints, end-effector link :data:`IIWA_EE_LINK`).
+
+    Raises
+    ------
+    ImportError
+        pybullet is not installed (the message names the extra ``dmpkit[sim]``).
+    DMPError
+        The installed ``pybullet_data`` has no ``kuka_iiwa/model.urdf``.
     """
     _import_pybullet()
     import pybullet_data
@@ -72,11 +85,13 @@ def iiwa_urdf() -> str:
 class SimulationResult:
     """Commanded vs simulated motion, ``K + 1`` samples at ``t_k = k dt``.
 
-    Attributes
+    Parameters
     ----------
     t : ndarray, shape (K+1,)
+        Control times ``t_k = k dt`` (s), from 0.
     q_cmd, q : ndarray, shape (K+1, n)
-        Commanded joint positions and the simulated ones (rad).
+        Commanded joint positions and the simulated ones (rad), recorded at each control
+        time (``q[0]`` is the rest state at the first command).
     qdot : ndarray, shape (K+1, n)
         Simulated joint speeds (rad/s).
     pos_cmd, quat_cmd : ndarray, shape (K+1, 3), (K+1, 4)
@@ -85,10 +100,12 @@ class SimulationResult:
     pos, quat : ndarray, shape (K+1, 3), (K+1, 4)
         End-effector pose the simulated arm achieved (signed like ``quat_cmd``).
     pos_deviation, ori_deviation : ndarray, shape (K+1,)
-        ``‖pos − pos_cmd‖`` (m) and the angle between ``quat`` and ``quat_cmd`` (rad).
+        ``‖pos − pos_cmd‖`` (m) and the angle between ``quat`` and ``quat_cmd``,
+        ``2 arccos |quatᵀ quat_cmd|`` (rad, in ``[0, π]``).
     joint_error : ndarray, shape (K+1, n)
         ``q − q_cmd`` (rad).
     dt : float
+        Control period (s) of the commands; each control step ran ``substeps`` physics steps.
     """
 
     t: np.ndarray
@@ -105,7 +122,15 @@ class SimulationResult:
     dt: float
 
     def summary(self) -> dict[str, float]:
-        """Maxima and final values of the deviations (plain floats: m, rad)."""
+        """Maxima and final values of the deviations (plain floats: m, rad).
+
+        Returns
+        -------
+        dict of str to float
+            ``max_pos_deviation`` and ``final_pos_deviation`` (m), ``max_ori_deviation`` and
+            ``final_ori_deviation`` (rad), and ``max_joint_error`` (rad), the largest
+            ``|q − q_cmd|`` over joints and time.
+        """
         return {
             "max_pos_deviation": float(np.max(self.pos_deviation)),
             "max_ori_deviation": float(np.max(self.ori_deviation)),
@@ -178,6 +203,17 @@ def simulate(
     Returns
     -------
     SimulationResult
+        The commanded joints with their end-effector path (pybullet's forward kinematics) and
+        the simulated joint states and end-effector path, recorded at every control step, with
+        the deviations between them.
+
+    Raises
+    ------
+    ImportError
+        pybullet is not installed (the message names the extra ``dmpkit[sim]``).
+    DMPError
+        Bad commands or options (shapes, ``dt``, ``substeps``, gains), a missing URDF file, or
+        joints and links that are not in the URDF.
     """
     pb = _import_pybullet()
     q_cmd, qd_cmd, dt_ = _commands(commands, dt, qdot)

@@ -13,7 +13,7 @@ __all__ = ["Trajectory", "PositionTrajectory", "OrientationTrajectory", "Cartesi
 class Trajectory:
     """A rollout of a DMP of dimension D, samples ``k = 0..K`` at ``t_k = k dt``.
 
-    Attributes
+    Parameters
     ----------
     t : ndarray, shape (K+1,)
         Time stamps in seconds, starting at 0.
@@ -36,17 +36,31 @@ class Trajectory:
 
 @dataclass(frozen=True)
 class PositionTrajectory(Trajectory):
-    """A position rollout: a :class:`Trajectory` with ``D = 3``, ``pos`` of shape ``(K+1, 3)``
-    (or ``(B, K+1, 3)`` for a batch), in metres."""
+    """A position rollout: a :class:`Trajectory` with ``D = 3``, in metres.
+
+    Parameters
+    ----------
+    t : ndarray, shape (K+1,)
+        Time stamps in seconds, starting at 0.
+    pos : ndarray, shape (K+1, 3) or (B, K+1, 3)
+        Positions ``y_k`` (m).
+    vel : ndarray, same shape as ``pos``
+        Velocities ``z_k / tau`` (m/s).
+    acc : ndarray, same shape as ``pos``
+        Accelerations (m/s^2).
+    phase : ndarray, shape (K+1,)
+        Canonical phase ``x_k``.
+    """
 
 
 @dataclass(frozen=True)
 class OrientationTrajectory:
     """An orientation rollout (math.md §7).
 
-    Attributes
+    Parameters
     ----------
     t : ndarray, shape (K+1,)
+        Time stamps in seconds, starting at 0.
     quat : ndarray, shape (K+1, 4) or (B, K+1, 4)
         Unit quaternions, ``w, x, y, z``; ``quat[0]`` equals the start in the caller's sign and
         the sequence is sign-continuous.
@@ -55,6 +69,7 @@ class OrientationTrajectory:
     omega_dot : ndarray, same shape as ``omega``
         World-frame angular acceleration, rad/s^2.
     phase : ndarray, shape (K+1,)
+        Canonical phase ``x_k``.
     error : ndarray, same shape as ``omega``
         The integrated orientation error ``e_Q = 2 log(Q_g' * conj(Q))`` (rotation vector, rad).
     """
@@ -71,13 +86,24 @@ class OrientationTrajectory:
 class CartesianTrajectory:
     """Position and orientation on one time grid and one phase.
 
-    Attributes
+    Parameters
     ----------
     t : ndarray, shape (K+1,)
-    pos, vel, acc : ndarray, shape (K+1, 3)
-    quat : ndarray, shape (K+1, 4), ``w, x, y, z``
-    omega, omega_dot : ndarray, shape (K+1, 3)
+        Time stamps in seconds, starting at 0.
+    pos : ndarray, shape (K+1, 3)
+        Positions (m).
+    vel : ndarray, shape (K+1, 3)
+        Velocities (m/s).
+    acc : ndarray, shape (K+1, 3)
+        Accelerations (m/s^2).
+    quat : ndarray, shape (K+1, 4)
+        Unit quaternions ``w, x, y, z``, sign-continuous, ``quat[0]`` the start.
+    omega : ndarray, shape (K+1, 3)
+        World-frame angular velocity (rad/s).
+    omega_dot : ndarray, shape (K+1, 3)
+        World-frame angular acceleration (rad/s^2).
     phase : ndarray, shape (K+1,)
+        The one canonical phase ``x_k`` of both parts.
     error : ndarray, shape (K+1, 3)
         The integrated orientation error ``e_Q`` (rotation vector, rad).
     """

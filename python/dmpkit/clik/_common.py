@@ -82,6 +82,8 @@ def damped_pinv(jacobian: Any, damping: float = DEFAULT_DAMPING) -> np.ndarray:
     Parameters
     ----------
     jacobian : array_like, shape (m, n)
+        The Jacobian ``J``, finite: ``m`` task-space rows (6 for a pose, linear rows first) by
+        ``n`` joint columns, as returned by a robot's ``jacobian(q)``.
     damping : float, default 0.01
         ``λ >= 0``. With ``λ > 0`` the result is finite at singular configurations and its
         norm is at most ``1/(2λ)``; ``λ = 0`` is the Moore-Penrose inverse of a full-row-rank
@@ -90,6 +92,15 @@ def damped_pinv(jacobian: Any, damping: float = DEFAULT_DAMPING) -> np.ndarray:
     Returns
     -------
     ndarray, shape (n, m)
+        The damped inverse ``J⁺``, mapping a task-space velocity ``v`` to the joint speeds
+        ``q̇ = J⁺ v`` that achieve it in the damped least-squares sense (minimising
+        ``‖J q̇ − v‖² + λ² ‖q̇‖²``).
+
+    Raises
+    ------
+    DMPError
+        ``jacobian`` is not a finite 2-D array, ``damping`` is negative or not finite, or
+        ``J Jᵀ + λ² I`` is singular (only possible with ``damping = 0``).
     """
     jac = v.as_array(jacobian, "jacobian")
     if jac.ndim != 2 or not np.all(np.isfinite(jac)):

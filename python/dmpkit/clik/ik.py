@@ -49,13 +49,17 @@ def initial_configuration(
     Parameters
     ----------
     robot : robot
+        Any object following the robot protocol of :mod:`dmpkit.robots` (``n_joints``, ``fk``,
+        ``jacobian``, ``joint_limits``, ``velocity_limits``); its ``fk_jacobian`` is used when
+        present and its ``home`` as the default seed.
     pos : array_like, shape (3,), or a trajectory
         Desired position (m). A trajectory (anything with ``pos`` of shape (K+1, 3) and
         ``quat``) stands for its first pose.
     quat : array_like, shape (4,), optional
         Desired orientation ``w, x, y, z``; required unless ``pos`` is a trajectory with ``quat``.
     q_seed : array_like, shape (n,), optional
-        Start of the iteration; default ``robot.home`` if the robot has one, else mid-range.
+        Start of the iteration (rad); default ``robot.home`` if the robot has one, else zeros
+        (clipped, like any seed, to the limits shrunk by ``margin``).
     tol : float, default 1e-9
         Convergence: position error <= ``tol`` m and orientation error <= ``tol`` rad.
     max_iter, restarts : int, default 200, 20
@@ -69,6 +73,9 @@ def initial_configuration(
     Returns
     -------
     ndarray, shape (n,)
+        Joint angles ``q`` (rad), each at least ``margin`` inside its joint limits, at which the
+        end effector's position error ``‖p_d − p(q)‖`` is at most ``tol`` m and its orientation
+        error ``‖2 log(σ Q_d ⊗ Q̄(q))‖`` at most ``tol`` rad.
 
     Raises
     ------

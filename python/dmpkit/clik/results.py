@@ -17,9 +17,11 @@ class Violation:
     """One excursion beyond a limit: a maximal run of consecutive control samples over which one
     joint (or the end effector) is outside its admissible set.
 
-    Attributes
+    Parameters
     ----------
     kind : {"joint_limit", "velocity_limit", "workbench"}
+        The limit crossed: a joint's position range, a joint's speed limit, or the workbench
+        plane (the end effector below it).
     joint : int or None
         Joint index (0-based); ``None`` for ``"workbench"``.
     time : float
@@ -62,32 +64,46 @@ class Violation:
 class TrackingResult:
     """The outcome of :func:`track`: ``K + 1`` control samples at ``t_k = k dt``.
 
-    Attributes
+    Parameters
     ----------
     t : ndarray, shape (K+1,)
         Control times (s), from 0.
     q, qdot : ndarray, shape (K+1, n)
         Joint positions ``q_k`` (rad) and the commanded joint speeds ``q̇_k`` (rad/s) of the law
-        (``q_{k+1} = q_k + q̇_k dt``; never clipped).
+        (``q_{k+1} = q_k + q̇_k dt``; never clipped to the speed limits unless ``track`` was
+        called with ``clip_speed=True``). The last row of ``qdot`` is the command computed at
+        the final sample, not integrated.
     pos, quat : ndarray, shape (K+1, 3), (K+1, 4)
         Achieved end-effector poses ``p(q_k)``, ``Q(q_k)`` (quaternions ``w, x, y, z``, signed
         to agree with the desired ones).
     pos_desired, quat_desired : ndarray, shape (K+1, 3), (K+1, 4)
-        The DMP's desired poses, sample by sample.
+        The DMP's desired poses, sample by sample: positions (m) and unit quaternions
+        ``w, x, y, z``.
     pos_error, ori_error : ndarray, shape (K+1,)
-        ``‖p_d − p‖`` (m) and ``‖2 log(σ Q_d ⊗ Q̄)‖`` (rad).
+        ``‖p_d − p‖`` (m) and ``‖2 log(σ Q_d ⊗ Q̄)‖`` (rad): the distance between the desired
+        and achieved positions, and the angle between the desired and achieved orientations
+        (in ``[0, π]``).
     speed_ratio : ndarray, shape (K+1, n)
-        ``|q̇_k,i| / q̇_max,i``: above 1 is a speed violation.
+        ``|q̇_k,i| / q̇_max,i``, the commanded speed of joint ``i`` divided by its speed limit:
+        above 1 is a speed violation.
     workbench_height : ndarray, shape (K+1,) or None
-        Signed height of the end effector above the workbench plane (m), when a plane was given.
+        Signed height of the end effector above the workbench plane (m), ``normalᵀ (p − point)``
+        with a unit normal pointing to the free side (negative below the plane); ``None`` when
+        no plane was given.
     violations : list of Violation
-        Every excursion, sorted by onset time.
+        Every excursion, sorted by onset time (then by kind in the order of
+        ``VIOLATION_KINDS`` and by joint).
     joint_limits : ndarray, shape (n, 2)
+        The robot's joint position limits ``[lower, upper]`` (rad) the samples were checked
+        against.
     velocity_limits : ndarray, shape (n,)
+        The robot's joint speed limits ``q̇_max`` (rad/s), the denominators of ``speed_ratio``.
     dt, kp, ko, damping : float
-        The parameters used.
-    pos_tol, ori_tol : float
-        Tracking tolerances used by :attr:`feasible`.
+        The parameters used: control period (s), position and orientation feedback gains
+        ``K_p``, ``K_o`` (s⁻¹) and the damping ``λ`` of the damped inverse.
+    pos_tol, ori_tol : float, default 0.01, 0.05
+        Tracking tolerances used by :attr:`tracked` and :attr:`feasible`: the largest
+        admissible ``pos_error`` (m) and ``ori_error`` (rad).
     """
 
     t: np.ndarray
@@ -150,6 +166,12 @@ class TrackingResult:
         ``first_violation_time`` (s or None), ``max_joint_limit_excess`` (rad),
         ``min_workbench_height`` (m or None), ``max_pos_error`` (m), ``max_ori_error`` (rad),
         ``final_pos_error`` (m), ``final_ori_error`` (rad), ``duration`` (s), ``dt`` (s).
+
+        Returns
+        -------
+        dict of str to object
+            The keys above, with ``bool``, ``int``, ``float``, ``list`` of ``float``, ``dict``
+            of ``int`` or ``None`` values (``json.dumps`` accepts it as is).
         """
         jl_excess = [viol.excess for viol in self.violations if viol.kind == "joint_limit"]
         per_joint = self.peak_speed_ratio
@@ -174,7 +196,16 @@ class TrackingResult:
         }
 
     def report(self) -> str:
-        """A short human-readable verdict (one line, then one line per violation kind)."""
+        """A short human-readable verdict (one line, then one line per violation kind).
+
+        Returns
+        -------
+        str
+            Lines joined by newlines: ``FEASIBLE`` or ``NOT FEASIBLE`` with the largest tracking
+            errors (mm, deg) and the peak joint speed (% of the limit); then, indented, one line
+            per violation kind that occurred (count, joints numbered from 1, first onset time in
+            s), and one when the tracking tolerances are exceeded.
+        """
         s = self.summary()
         verdict = "FEASIBLE" if s["feasible"] else "NOT FEASIBLE"
         lines = [

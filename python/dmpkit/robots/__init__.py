@@ -44,25 +44,80 @@ __all__ = [
 
 @runtime_checkable
 class Robot(Protocol):
-    """The robot protocol (structural: no base class needed). Shapes as in the module doc."""
+    """The robot protocol (structural: no base class needed). Shapes as in the module doc.
+
+    ``isinstance(obj, Robot)`` checks only that the members exist; :func:`check_robot` also
+    checks their values.
+    """
 
     @property
-    def n_joints(self) -> int: ...
+    def n_joints(self) -> int:
+        """Number of joints ``n`` (an int >= 1)."""
+        ...
 
     @property
-    def joint_limits(self) -> np.ndarray: ...
+    def joint_limits(self) -> np.ndarray:
+        """Joint position limits ``[lower, upper]`` per joint, rad, shape (n, 2), lower < upper."""
+        ...
 
     @property
-    def velocity_limits(self) -> np.ndarray: ...
+    def velocity_limits(self) -> np.ndarray:
+        """Joint speed limits, rad/s, shape (n,), every one > 0."""
+        ...
 
-    def fk(self, q: Any) -> tuple[np.ndarray, np.ndarray]: ...
+    def fk(self, q: Any) -> tuple[np.ndarray, np.ndarray]:
+        """Forward kinematics: the end-effector pose in the world frame.
 
-    def jacobian(self, q: Any) -> np.ndarray: ...
+        Parameters
+        ----------
+        q : array_like, shape (n,)
+            Joint angles, rad.
+
+        Returns
+        -------
+        p : ndarray, shape (3,)
+            End-effector position, m.
+        Q : ndarray, shape (4,)
+            End-effector orientation, unit quaternion ``w, x, y, z``.
+        """
+        ...
+
+    def jacobian(self, q: Any) -> np.ndarray:
+        """Geometric Jacobian of the end effector in the world frame.
+
+        Parameters
+        ----------
+        q : array_like, shape (n,)
+            Joint angles, rad.
+
+        Returns
+        -------
+        ndarray, shape (6, n)
+            ``J`` with ``[v; ω] = J q̇``: rows ``v_x, v_y, v_z`` (linear velocity of the end
+            effector, m/s) then ``ω_x, ω_y, ω_z`` (angular velocity, rad/s), per unit joint
+            speed.
+        """
+        ...
 
 
 def check_robot(robot: Any) -> tuple[int, np.ndarray, np.ndarray]:
     """Check that ``robot`` follows the protocol and return ``(n, joint_limits, velocity_limits)``
     as float64 copies.
+
+    Parameters
+    ----------
+    robot : robot
+        The object to check: it needs ``n_joints``, ``fk``, ``jacobian``, ``joint_limits`` and
+        ``velocity_limits`` (see the module doc).
+
+    Returns
+    -------
+    n : int
+        Number of joints, >= 1.
+    joint_limits : ndarray, shape (n, 2)
+        Copy of ``robot.joint_limits``, ``[lower, upper]`` per joint (rad), lower < upper.
+    velocity_limits : ndarray, shape (n,)
+        Copy of ``robot.velocity_limits`` (rad/s), every one > 0.
 
     Raises
     ------

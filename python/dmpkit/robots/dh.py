@@ -69,8 +69,10 @@ class DHRobot:
     tool : array_like, shape (4, 4) or (3,), optional
         Tool (TCP) pose in the last DH frame; default identity (the flange).
     home : array_like, shape (n,), optional
-        A well-conditioned configuration used as the default seed of inverse kinematics.
-    name : str, optional
+        A well-conditioned configuration used as the default seed of inverse kinematics
+        (rad); default the middle of each finite joint range (0 for an unbounded joint).
+    name : str, default "DH robot"
+        Display name, kept as the ``name`` attribute and shown by ``repr``.
     """
 
     def __init__(
@@ -189,7 +191,19 @@ class DHRobot:
         return z, o, t[:3, 3].copy(), t[:3, :3].copy()
 
     def fk_matrix(self, q: Any) -> np.ndarray:
-        """End-effector pose as a homogeneous transform, shape (4, 4), world frame."""
+        """End-effector pose as a homogeneous transform, shape (4, 4), world frame.
+
+        Parameters
+        ----------
+        q : array_like, shape (n,)
+            Joint angles, rad.
+
+        Returns
+        -------
+        ndarray, shape (4, 4)
+            ``T = base · A_1 ⋯ A_n · tool``: rotation block ``T[:3, :3]`` (the end-effector axes
+            in world coordinates), position ``T[:3, 3]`` (m), last row ``[0, 0, 0, 1]``.
+        """
         _, _, p, r = self._frames(self._q(q))
         out = np.eye(4)
         out[:3, :3] = r
@@ -216,11 +230,38 @@ class DHRobot:
 
     def jacobian(self, q: Any) -> np.ndarray:
         """Geometric Jacobian, shape (6, n): rows ``v_x, v_y, v_z, w_x, w_y, w_z`` of the
-        end-effector's linear and angular velocity in the world frame, per unit joint speed."""
+        end-effector's linear and angular velocity in the world frame, per unit joint speed.
+
+        Parameters
+        ----------
+        q : array_like, shape (n,)
+            Joint angles, rad.
+
+        Returns
+        -------
+        ndarray, shape (6, n)
+            ``J`` with ``[v; ω] = J q̇`` (m/s and rad/s per rad/s); column ``i`` is
+            ``[z_{i-1} x (p - o_{i-1}); z_{i-1}]`` (see the module doc).
+        """
         return self.fk_jacobian(q)[2]
 
     def fk_jacobian(self, q: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """:meth:`fk` and :meth:`jacobian` from one pass over the chain: ``(p, Q, J)``."""
+        """:meth:`fk` and :meth:`jacobian` from one pass over the chain: ``(p, Q, J)``.
+
+        Parameters
+        ----------
+        q : array_like, shape (n,)
+            Joint angles, rad.
+
+        Returns
+        -------
+        p : ndarray, shape (3,)
+            End-effector position, m, world frame.
+        Q : ndarray, shape (4,)
+            End-effector orientation, unit quaternion ``w, x, y, z`` with ``w >= 0``.
+        J : ndarray, shape (6, n)
+            Geometric Jacobian, world frame, linear rows first (as :meth:`jacobian`).
+        """
         z, o, p, r = self._frames(self._q(q))
         r_ = p - o  # (n, 3) joint origin to end effector
         zt, rt = z.T, r_.T
@@ -234,7 +275,19 @@ class DHRobot:
 
     def joint_positions(self, q: Any) -> np.ndarray:
         """World positions of the joint origins ``o_0 .. o_{n-1}`` and the end effector,
-        shape (n + 1, 3) (e.g. to draw the arm or check its links against obstacles)."""
+        shape (n + 1, 3) (e.g. to draw the arm or check its links against obstacles).
+
+        Parameters
+        ----------
+        q : array_like, shape (n,)
+            Joint angles, rad.
+
+        Returns
+        -------
+        ndarray, shape (n + 1, 3)
+            Row ``i < n``: origin ``o_i`` of the frame joint ``i + 1`` turns about (row 0 is the
+            base frame's origin); row ``n``: the end-effector (tool) position. World frame, m.
+        """
         _, o, p, _ = self._frames(self._q(q))
         return np.vstack([o, p])
 

@@ -195,17 +195,61 @@ class URDFRobot:
         return p.copy(), r
 
     def fk(self, q: Any) -> tuple[np.ndarray, np.ndarray]:
-        """End-effector position (3,) and quaternion ``w, x, y, z`` (4,), world frame."""
+        """End-effector position (3,) and quaternion ``w, x, y, z`` (4,), world frame.
+
+        Parameters
+        ----------
+        q : array_like, shape (n,)
+            Joint positions in Pinocchio's joint order (the ``joint_names`` attribute): rad for
+            revolute joints, m for prismatic ones.
+
+        Returns
+        -------
+        p : ndarray, shape (3,)
+            Position of the ``ee_frame`` origin, m, world frame (the ``base`` pose applied).
+        Q : ndarray, shape (4,)
+            Orientation of ``ee_frame``, unit quaternion ``w, x, y, z`` with ``w >= 0``.
+        """
         self._pin.framesForwardKinematics(self._model, self._data, self._q(q))
         p, r = self._pose()
         return p, rotation_to_quat(r)
 
     def jacobian(self, q: Any) -> np.ndarray:
-        """Geometric Jacobian (6, n), world frame, linear rows first."""
+        """Geometric Jacobian (6, n), world frame, linear rows first.
+
+        Parameters
+        ----------
+        q : array_like, shape (n,)
+            Joint positions in Pinocchio's joint order (the ``joint_names`` attribute): rad for
+            revolute joints, m for prismatic ones.
+
+        Returns
+        -------
+        ndarray, shape (6, n)
+            ``J`` with ``[v; ω] = J q̇``: the linear velocity of the ``ee_frame`` origin (rows
+            0-2) and the angular velocity (rows 3-5), in world axes (Pinocchio's
+            ``LOCAL_WORLD_ALIGNED`` Jacobian, rotated by ``base``).
+        """
         return self.fk_jacobian(q)[2]
 
     def fk_jacobian(self, q: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(p, Q, J)`` from one kinematics pass."""
+        """``(p, Q, J)`` from one kinematics pass.
+
+        Parameters
+        ----------
+        q : array_like, shape (n,)
+            Joint positions in Pinocchio's joint order (the ``joint_names`` attribute): rad for
+            revolute joints, m for prismatic ones.
+
+        Returns
+        -------
+        p : ndarray, shape (3,)
+            End-effector position, m, world frame (as :meth:`fk`).
+        Q : ndarray, shape (4,)
+            End-effector orientation, unit quaternion ``w, x, y, z`` with ``w >= 0``.
+        J : ndarray, shape (6, n)
+            Geometric Jacobian, world frame, linear rows first (as :meth:`jacobian`).
+        """
         pin = self._pin
         qq = self._q(q)
         pin.computeJointJacobians(self._model, self._data, qq)
