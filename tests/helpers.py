@@ -4,6 +4,8 @@ not check the library against itself)."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 BACKENDS = ["rust", "numpy"]
@@ -72,3 +74,53 @@ def fitted(kind: str, backend: str, **params):
             m = dmpkit.CartesianDMP(backend=backend, **params).fit(T, Y, Q)
         _CACHE[key] = m
     return _CACHE[key]
+
+
+def bio_u(n_samples: int, dt: float, tau: float, integrator: str, gains: dict) -> np.ndarray:
+    """``u`` of the bio identity (math.md §8): ``tau^2 u'' + a_z tau u' + a_z b_z u = a_z b_z x``,
+    ``u(0) = 1``, ``u'(0) = 0``, integrated with the rollout's scheme (forward Euler, or RK4 with
+    the phase exact at the stage times), sampled like a rollout. ``gains`` holds ``alpha_z``,
+    ``beta_z``, ``alpha_x``."""
+    az, bz, ax = gains["alpha_z"], gains["beta_z"], gains["alpha_x"]
+    h, half, full = dt / tau, math.exp(-ax * dt / (2 * tau)), math.exp(-ax * dt / tau)
+
+    def f(u: float, v: float, x: float) -> tuple[float, float]:  # (tau u', tau v') with v = tau u'
+        return v, az * bz * (x - u) - az * v
+
+    out = np.empty(n_samples)
+    u, v, x = 1.0, 0.0, 1.0
+    for k in range(n_samples):
+        out[k] = u
+        if integrator == "euler":
+            du, dv = f(u, v, x)
+            u, v = u + h * du, v + h * dv
+        else:
+            k1 = f(u, v, x)
+            k2 = f(u + h / 2 * k1[0], v + h / 2 * k1[1], x * half)
+            k3 = f(u + h / 2 * k2[0], v + h / 2 * k2[1], x * half)
+            k4 = f(u + h * k3[0], v + h * k3[1], x * full)
+            u += h / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
+            v += h / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
+        x *= full
+    return out
+
+
+def P(b: str, **kw):
+    """A PositionDMP on backend ``b`` with the suites' small kernel count (unless given)."""
+    import dmpkit
+
+    return dmpkit.PositionDMP(backend=b, **{"n_kernels": N_KERNELS, **kw})
+
+
+def O(b: str, **kw):  # noqa: E743
+    """An OrientationDMP on backend ``b`` with the suites' small kernel count (unless given)."""
+    import dmpkit
+
+    return dmpkit.OrientationDMP(backend=b, **{"n_kernels": N_KERNELS, **kw})
+
+
+def C(b: str, **kw):
+    """A CartesianDMP on backend ``b`` with the suites' small kernel count (unless given)."""
+    import dmpkit
+
+    return dmpkit.CartesianDMP(backend=b, **{"n_kernels": N_KERNELS, **kw})

@@ -35,6 +35,7 @@ import pickle
 
 import numpy as np
 import pytest
+from helpers import bio_u
 
 import dmpkit
 import dmpkit._core as core
@@ -135,34 +136,6 @@ def assert_close(a, b, rtol: float, what: str) -> None:
 def unit(v) -> np.ndarray:
     v = np.asarray(v, dtype=float)
     return v / np.linalg.norm(v)
-
-
-def bio_u(n_samples: int, dt: float, tau: float, integrator: str) -> np.ndarray:
-    """``u`` of the bio identity: ``tau^2 u'' + a_z tau u' + a_z b_z u = a_z b_z x``, ``u(0) = 1``,
-    ``u'(0) = 0``, integrated with the rollout's scheme (forward Euler, or RK4 with the phase
-    exact at the stage times), sampled like a rollout."""
-    az, bz, ax = PARAMS["alpha_z"], PARAMS["beta_z"], PARAMS["alpha_x"]
-    h, half, full = dt / tau, math.exp(-ax * dt / (2 * tau)), math.exp(-ax * dt / tau)
-
-    def f(u: float, v: float, x: float) -> tuple[float, float]:  # (tau u', tau v') with v = tau u'
-        return v, az * bz * (x - u) - az * v
-
-    out = np.empty(n_samples)
-    u, v, x = 1.0, 0.0, 1.0
-    for k in range(n_samples):
-        out[k] = u
-        if integrator == "euler":
-            du, dv = f(u, v, x)
-            u, v = u + h * du, v + h * dv
-        else:
-            k1 = f(u, v, x)
-            k2 = f(u + h / 2 * k1[0], v + h / 2 * k1[1], x * half)
-            k3 = f(u + h / 2 * k2[0], v + h / 2 * k2[1], x * half)
-            k4 = f(u + h * k3[0], v + h * k3[1], x * full)
-            u += h / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
-            v += h / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
-        x *= full
-    return out
 
 
 def fields(tr) -> dict[str, np.ndarray]:
@@ -329,7 +302,7 @@ def test_generalisation_identities(backend, d, formulation, integrator, initial_
     gen = m.rollout(start, goal, dt, **opts)
     delta, delta_d = goal - start, gd - y0d
     if formulation == "bio":
-        u = bio_u(len(gen.t), dt, TAU, integrator)
+        u = bio_u(len(gen.t), dt, TAU, integrator, PARAMS)
         expected = rep.pos + (goal - gd) - np.outer(u, delta - delta_d)
         vel = acc = None
     else:

@@ -10,7 +10,24 @@ import warnings
 
 import numpy as np
 import pytest
-from helpers import BACKENDS, BUMP, MJ, N_KERNELS, Q0, QG, Y0, G, Q, T, Y, fitted, qexp, qmul
+from helpers import (
+    BACKENDS,
+    BUMP,
+    MJ,
+    Q0,
+    QG,
+    Y0,
+    C,
+    G,
+    O,
+    P,
+    Q,
+    T,
+    Y,
+    fitted,
+    qexp,
+    qmul,
+)
 
 import dmpkit
 from dmpkit import _core
@@ -20,18 +37,6 @@ from dmpkit import _core
 SIGN_FLIP_TOL = 1e-12
 
 NAN, INF = float("nan"), float("inf")
-
-
-def P(b, **kw):
-    return dmpkit.PositionDMP(backend=b, **{"n_kernels": N_KERNELS, **kw})
-
-
-def O(b, **kw):  # noqa: E743
-    return dmpkit.OrientationDMP(backend=b, **{"n_kernels": N_KERNELS, **kw})
-
-
-def C(b, **kw):
-    return dmpkit.CartesianDMP(backend=b, **{"n_kernels": N_KERNELS, **kw})
 
 
 def fp(b):

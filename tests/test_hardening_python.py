@@ -16,7 +16,7 @@ import warnings
 
 import numpy as np
 import pytest
-from helpers import BACKENDS, N_KERNELS, Q0, QG, Y0, G, Q, T, Y, fitted
+from helpers import BACKENDS, N_KERNELS, Q0, QG, Y0, C, G, O, P, Q, T, Y, fitted
 
 import dmpkit
 from dmpkit import _validate
@@ -61,18 +61,6 @@ def run_child(code: str, *, memory_bound: bool = False) -> str:
     )
     assert proc.returncode == 0, f"child failed ({proc.returncode}):\n{proc.stdout}\n{proc.stderr}"
     return proc.stdout
-
-
-def P(b, **kw):
-    return dmpkit.PositionDMP(backend=b, **{"n_kernels": N_KERNELS, **kw})
-
-
-def O(b, **kw):  # noqa: E743
-    return dmpkit.OrientationDMP(backend=b, **{"n_kernels": N_KERNELS, **kw})
-
-
-def C(b, **kw):
-    return dmpkit.CartesianDMP(backend=b, **{"n_kernels": N_KERNELS, **kw})
 
 
 def demo_at(t):

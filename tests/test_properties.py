@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from helpers import qconj, qexp, qmul
+from helpers import bio_u, qconj, qexp, qmul
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
@@ -144,33 +144,6 @@ def rotation_vector(q) -> np.ndarray:
 def projection_norm(v: np.ndarray, axis: np.ndarray) -> float:
     """||(I - a a^T) v|| / ||v|| for a unit axis a."""
     return float(np.linalg.norm(v - axis * (axis @ v)) / np.linalg.norm(v))
-
-
-def bio_u(n_samples: int, dt: float, tau: float, integrator: str) -> np.ndarray:
-    """math.md §8: u of tau^2 u'' + a_z tau u' + a_z b_z u = a_z b_z x, u(0) = 1, u'(0) = 0,
-    integrated with the rollout's scheme (forward Euler or RK4, phase exact at stage times)."""
-    az, bz, ax = PARAMS["alpha_z"], PARAMS["beta_z"], PARAMS["alpha_x"]
-    h, half, full = dt / tau, np.exp(-ax * dt / (2 * tau)), np.exp(-ax * dt / tau)
-
-    def f(u: float, v: float, x: float) -> tuple[float, float]:
-        return v, az * bz * (x - u) - az * v
-
-    out = np.empty(n_samples)
-    u, v, x = 1.0, 0.0, 1.0
-    for k in range(n_samples):
-        out[k] = u
-        if integrator == "euler":
-            du, dv = f(u, v, x)
-            u, v = u + h * du, v + h * dv
-        else:
-            k1 = f(u, v, x)
-            k2 = f(u + h / 2 * k1[0], v + h / 2 * k1[1], x * half)
-            k3 = f(u + h / 2 * k2[0], v + h / 2 * k2[1], x * half)
-            k4 = f(u + h * k3[0], v + h * k3[1], x * full)
-            u += h / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
-            v += h / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
-        x *= full
-    return out
 
 
 # -- strategies ---------------------------------------------------------------------------------
@@ -388,7 +361,7 @@ def test_spec8_position_identities(
         expected = start + (rep.pos - y0d) @ mat.T
         vel, acc = rep.vel @ mat.T, rep.acc @ mat.T
     else:
-        u = bio_u(len(gen.t), DT, kw["tau"], integrator)
+        u = bio_u(len(gen.t), DT, kw["tau"], integrator, PARAMS)
         expected = rep.pos + (goal - gd) - np.outer(u, delta - delta_d)
         vel = acc = None
     assert_close(gen.pos, expected, "pos")
@@ -421,7 +394,7 @@ def test_spec8_orientation_identities(seed, formulation, integrator, mode, q0, q
         assume(np.min(np.abs(e0)) > 1e-3)
         expected = rep.error * (e0 / e0d)
     elif formulation == "bio":
-        u = bio_u(len(gen.t), DT, t[-1], integrator)
+        u = bio_u(len(gen.t), DT, t[-1], integrator, PARAMS)
         expected = rep.error + np.outer(u, e0 - e0d)
     else:
         assume(np.linalg.norm(np.cross(unit(e0d), unit(e0))) > DEGENERACY_MARGIN)
