@@ -786,8 +786,11 @@ def test_original_executes_with_a_shared_start_goal_coordinate(backend):
 
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_bio_executes_with_goal_equal_to_start(backend):
-    tr = fitted("position", backend, formulation="bio").rollout(Y0, Y0, 0.01)
+    tr = fitted("position", backend, formulation="bio").rollout(Y0, Y0, 0.01, duration=4.8)
     assert np.all(np.isfinite(tr.pos))
+    # the forcing term moves it away and back: it ends where it started (the goal)
+    assert np.abs(tr.pos - Y0).max() > 1e-3
+    assert np.linalg.norm(tr.pos[-1] - Y0) < 1e-4
 
 
 # -- robustness found while probing, beyond the listed refusals --------------------------------
@@ -820,8 +823,12 @@ def test_runner_set_goal_accepts_array_like(backend):
     run = fp(backend).start(Y0, G)
     run.step(0.01)
     run.set_goal([0.7, 0.5, 0.0])
+    assert np.array_equal(run.goal, [0.7, 0.5, 0.0])
     run.step(0.01)
     assert np.all(np.isfinite(run.pos))
+    for _ in range(600):  # 6 s: the motion settles at the new goal
+        run.step(0.01)
+    assert np.linalg.norm(run.pos - [0.7, 0.5, 0.0]) < 1e-4
 
 
 @pytest.mark.parametrize(
