@@ -6,7 +6,6 @@ from __future__ import annotations
 import importlib.util
 import json
 import math
-import sys
 import time
 from pathlib import Path
 
@@ -254,14 +253,12 @@ def test_reproduce_end_to_end(tmp_path, capsys):
 
 
 def test_reproduce_without_matplotlib_or_clik(tmp_path, capsys, monkeypatch):
+    # without matplotlib the figures are skipped with the install hint; --no-clik leaves the
+    # robot columns null
     monkeypatch.setattr(plotting, "available", lambda: False)
-    # As if dmpkit.clik did not exist: its import raises ImportError.
-    monkeypatch.setitem(sys.modules, "dmpkit.clik", None)
-    monkeypatch.delattr(dmpkit, "clik", raising=False)
-    assert main(["reproduce", "--out", str(tmp_path)]) == 0
+    assert main(["reproduce", "--out", str(tmp_path), "--no-clik"]) == 0
     out = capsys.readouterr().out
     assert "figures skipped" in out and "dmpkit[plot]" in out
-    assert "CLIK not available" in out
     assert not list(tmp_path.glob("*.png"))
     data = json.loads((tmp_path / "metrics.json").read_text())
     for by_f in data.values():

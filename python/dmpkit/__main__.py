@@ -226,10 +226,6 @@ def reproduce(args: argparse.Namespace) -> int:
             f"{demo.t[-1]:.2f} s; shape distortion {status} ({time.perf_counter() - t0:.2f} s)",
             flush=True,
         )
-    if not args.no_clik and all(
-        o.metrics["feasible"] is None for by_f in results.values() for o in by_f.values()
-    ):
-        print("CLIK not available (dmpkit.clik / dmpkit.robots): robot columns are null")
     metrics = {name: {f: o.metrics for f, o in by_f.items()} for name, by_f in results.items()}
     (out / "metrics.json").write_text(json.dumps(_jsonable(metrics), indent=2) + "\n")
     table = format_table(results)

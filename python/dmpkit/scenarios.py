@@ -424,7 +424,7 @@ def _metrics(
     return out
 
 
-def robot_feasibility(s: Scenario, execution: CartesianTrajectory) -> dict[str, Any] | None:
+def robot_feasibility(s: Scenario, execution: CartesianTrajectory) -> dict[str, Any]:
     """Track the execution with CLIK on the KUKA LWR 4+ model (math.md §9) and summarise it.
 
     This is the one place that talks to :mod:`dmpkit.clik`. The robot stands at the origin of
@@ -433,18 +433,15 @@ def robot_feasibility(s: Scenario, execution: CartesianTrajectory) -> dict[str, 
 
     Returns
     -------
-    dict or None
-        ``None`` when ``dmpkit.clik`` / ``dmpkit.robots`` are not available; else the
-        :data:`CLIK_KEYS`: ``joint_limit_violations`` and ``velocity_limit_violations`` (runs of
+    dict
+        The :data:`CLIK_KEYS`: ``joint_limit_violations`` and ``velocity_limit_violations`` (runs of
         samples beyond a limit), ``peak_joint_speed_ratio`` (max |q_dot_i| / q_dot_max,i),
         ``max_tracking_error`` (m), ``feasible`` (no violation and tracked within 1 cm /
         0.05 rad) and ``robot_note`` (why CLIK could not run, e.g. a start out of reach).
     """
-    try:
-        from . import clik
-        from .robots import KukaLWR4
-    except ImportError:
-        return None
+    from . import clik  # loaded here: the reproduction's only use of the robot layers
+    from .robots import KukaLWR4
+
     out: dict[str, Any] = dict.fromkeys(CLIK_KEYS)
     robot = KukaLWR4()
     try:
@@ -508,6 +505,6 @@ def run(
             return Outcome(s.name, formulation, False, str(exc), short, None, None, metrics)
     metrics.update(_metrics(s, demo, dmp, formulation, ex, rep))
     if clik:
-        metrics.update(robot_feasibility(s, ex) or {})
+        metrics.update(robot_feasibility(s, ex))
     notes = [str(w.message) for w in caught]
     return Outcome(s.name, formulation, True, None, None, ex, rep, metrics, notes)
