@@ -661,3 +661,25 @@ def test_cartesian_error_matches_orientation_part(backend):
     ot = o.rollout(q[0], q[-1], 0.01)
     np.testing.assert_allclose(ct.error, ot.error, rtol=0, atol=1e-15)
     np.testing.assert_allclose(c.demo_initial_error, o.demo_initial_error, rtol=0, atol=0)
+
+
+# -- objects that explain themselves -----------------------------------------------------------
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_trajectories_and_runners_print_short(backend):
+    m = fitted("cartesian", backend)
+    tr = m.rollout(Y0, G, Q0, QG, dt=0.01)
+    assert len(tr) == tr.t.shape[0] and tr.dt == pytest.approx(0.01)
+    assert tr.duration == pytest.approx(tr.t[-1])
+    text = repr(tr)
+    assert text.startswith("CartesianTrajectory(") and f"{len(tr)} samples" in text
+    assert "quat=(" in text and len(text) < 400  # shapes, not the arrays
+    pos = fitted("position", backend)
+    batch = pos.rollout_batch(np.zeros((40, 3)), np.ones((40, 3)), dt=0.01)
+    assert repr(batch).startswith("PositionTrajectory(40 items,") and "\n" not in repr(batch)
+    run = pos.start(Y0, G)
+    run.step(0.01)
+    assert repr(run) == (f"PositionRunner(D=3, t=0.01 s, phase={run.phase:.4f}, goal={G.tolist()})")
+    crun = m.start(Y0, G, Q0, QG)
+    assert repr(crun).startswith("CartesianRunner(t=0.0 s, phase=1.0000")

@@ -270,3 +270,20 @@ def test_demo_command_still_runs(capsys):
     assert main(["demo"]) == 0
     out = capsys.readouterr().out
     assert all(f in out for f in FORMULATIONS)
+
+
+@pytest.mark.parametrize("kind", ["empty", "file", "below_a_file"])
+def test_an_unusable_out_folder_is_one_line_and_exit_code_2(tmp_path, capsys, kind):
+    a_file = tmp_path / "f.txt"
+    a_file.write_text("x")
+    out = {"empty": "", "file": str(a_file), "below_a_file": str(a_file / "sub")}[kind]
+    assert main(["reproduce", "--out", out, "--no-figures", "--no-clik"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: --out") and err.count("\n") == 1 and "Traceback" not in err
+
+
+def test_version(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["--version"])
+    assert exc.value.code == 0
+    assert capsys.readouterr().out.strip() == f"dmpkit {dmpkit.__version__}"

@@ -203,11 +203,28 @@ def _jsonable(x: Any) -> Any:
     return x
 
 
+def _usable_folder(name: str) -> Path:
+    """The folder ``name``, created (with its parents) and checked to be writable, or a
+    DMPError saying why not: an empty name, an existing file, no permission."""
+    if name.strip() == "":
+        raise DMPError("--out: an empty folder name; give the folder to write into, e.g. out")
+    out = Path(name)
+    if out.exists() and not out.is_dir():
+        raise DMPError(f"--out: {str(out)!r} is a file, not a folder; give a folder")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / ".dmpkit-write-test"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as exc:
+        raise DMPError(f"--out: cannot write into {str(out)!r} ({exc.strerror or exc})") from None
+    return out
+
+
 def reproduce(args: argparse.Namespace) -> int:
     from . import plotting
 
-    out: Path = args.out
-    out.mkdir(parents=True, exist_ok=True)
+    out = _usable_folder(args.out)
     t_start = time.perf_counter()
     results: dict[str, dict[str, sc.Outcome]] = {}
     runs = []
@@ -254,6 +271,9 @@ def main(argv: list[str] | None = None) -> int:
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
+    from . import __version__
+
+    parser.add_argument("--version", action="version", version=f"dmpkit {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("demo", help="train the three formulations and compare them")
     p.add_argument("--backend", choices=("rust", "numpy"), default="rust")
@@ -264,7 +284,7 @@ def main(argv: list[str] | None = None) -> int:
         description="Train, execute and measure the three formulations on the paper's "
         "scenarios; write DIR/metrics.json, DIR/table.txt and PNG figures.",
     )
-    r.add_argument("--out", type=Path, required=True, metavar="DIR", help="output directory")
+    r.add_argument("--out", required=True, metavar="DIR", help="output directory")
     r.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     r.add_argument("--no-clik", action="store_true", help="skip the robot (CLIK) check")
     r.set_defaults(func=reproduce)

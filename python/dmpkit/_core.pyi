@@ -58,6 +58,7 @@ def scaling_rotation(
 
 @final
 class PositionRunner:
+    def __repr__(self) -> str: ...
     def step(
         self,
         dt: float,
@@ -179,6 +180,7 @@ class PositionEngine:
 
 @final
 class DMPRunner:
+    def __repr__(self) -> str: ...
     def step(
         self,
         dt: float,
@@ -300,6 +302,7 @@ class DMPEngine:
 
 @final
 class OrientationRunner:
+    def __repr__(self) -> str: ...
     def step(
         self,
         dt: float,
@@ -461,6 +464,7 @@ class CartesianOrientationView:
 
 @final
 class CartesianRunner:
+    def __repr__(self) -> str: ...
     def step(
         self,
         dt: float,

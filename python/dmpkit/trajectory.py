@@ -9,8 +9,46 @@ import numpy as np
 __all__ = ["Trajectory", "PositionTrajectory", "OrientationTrajectory", "CartesianTrajectory"]
 
 
-@dataclass(frozen=True)
-class Trajectory:
+class _Samples:
+    """What every trajectory says about itself: its length, step and duration, and a short
+    ``repr`` (the shapes, not the arrays)."""
+
+    t: np.ndarray
+
+    def __len__(self) -> int:
+        """Number of samples ``K + 1``."""
+        return int(self.t.shape[0])
+
+    @property
+    def dt(self) -> float:
+        """The sample spacing (s); 0 for a single sample."""
+        return float(self.t[1] - self.t[0]) if len(self) > 1 else 0.0
+
+    @property
+    def duration(self) -> float:
+        """``t[-1]`` (s)."""
+        return float(self.t[-1]) if len(self) else 0.0
+
+    def __repr__(self) -> str:
+        arrays = ", ".join(
+            f"{name}={tuple(getattr(self, name).shape)}"
+            for name in self.__dataclass_fields__  # type: ignore[attr-defined]
+            if name != "t"
+        )
+        batch = ""
+        first = getattr(self, "pos", None)
+        if first is None:
+            first = self.quat
+        if first.ndim == 3:
+            batch = f"{first.shape[0]} items, "
+        return (
+            f"{type(self).__name__}({batch}{len(self)} samples, dt={self.dt:g} s, "
+            f"duration={self.duration:g} s; {arrays})"
+        )
+
+
+@dataclass(frozen=True, repr=False)
+class Trajectory(_Samples):
     """A rollout of a DMP of dimension D, samples ``k = 0..K`` at ``t_k = k dt``.
 
     Parameters
@@ -34,7 +72,7 @@ class Trajectory:
     phase: np.ndarray
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class PositionTrajectory(Trajectory):
     """A position rollout: a :class:`Trajectory` with ``D = 3``, in metres.
 
@@ -53,8 +91,8 @@ class PositionTrajectory(Trajectory):
     """
 
 
-@dataclass(frozen=True)
-class OrientationTrajectory:
+@dataclass(frozen=True, repr=False)
+class OrientationTrajectory(_Samples):
     """An orientation rollout (math.md §7).
 
     Parameters
@@ -82,8 +120,8 @@ class OrientationTrajectory:
     error: np.ndarray
 
 
-@dataclass(frozen=True)
-class CartesianTrajectory:
+@dataclass(frozen=True, repr=False)
+class CartesianTrajectory(_Samples):
     """Position and orientation on one time grid and one phase.
 
     Parameters

@@ -344,6 +344,12 @@ class CartesianRunner:
     def tau(self) -> float:
         return self._pos.tau
 
+    def __repr__(self) -> str:
+        return (
+            f"CartesianRunner(t={self._pos._t} s, phase={self._pos._x:.4f}, "
+            f"goal={self._pos._goal_cmd.tolist()}, q_goal={self._ori._goal_cmd.tolist()})"
+        )
+
     @property
     def position(self) -> _PartView:
         """A live, read-only view of the position part."""

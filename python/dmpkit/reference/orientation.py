@@ -540,3 +540,8 @@ class OrientationRunner:
     def tau(self) -> float:
         """Temporal scaling ``τ``."""
         return self._tau
+
+    def __repr__(self) -> str:
+        return (
+            f"OrientationRunner(t={self._t} s, phase={self._x:.4f}, goal={self._goal_cmd.tolist()})"
+        )

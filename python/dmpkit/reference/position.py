@@ -507,6 +507,12 @@ class PositionRunner:
         """Temporal scaling ``τ``."""
         return self._tau
 
+    def __repr__(self) -> str:
+        return (
+            f"{type(self).__name__}(D={self.n_dims}, t={self._t} s, phase={self._x:.4f}, "
+            f"goal={self._goal_cmd.tolist()})"
+        )
+
 
 class DMPRunner(PositionRunner):
     """Step-by-step execution of a :class:`DMPEngine` (math.md §7, 10)."""

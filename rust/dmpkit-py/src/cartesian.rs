@@ -350,6 +350,15 @@ impl CartesianRunner {
     fn current_q_goal<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         vec_out(py, &self.inner.orientation.current_goal().to_array())
     }
+    fn __repr__(&self) -> String {
+        format!(
+            "CartesianRunner(t={:?} s, phase={:.4}, goal={:?}, q_goal={:?})",
+            self.inner.position.time(),
+            self.inner.position.phase(),
+            self.inner.position.goal().as_slice(),
+            self.inner.orientation.goal().to_array()
+        )
+    }
     /// The orientation goal in the sign used for the output (`Q_g'`), `w, x, y, z`.
     #[getter]
     fn q_goal<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {

@@ -324,6 +324,14 @@ impl OrientationRunner {
     fn current_goal<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         vec_out(py, &self.inner.current_goal().to_array())
     }
+    fn __repr__(&self) -> String {
+        format!(
+            "OrientationRunner(t={:?} s, phase={:.4}, goal={:?})",
+            self.inner.time(),
+            self.inner.phase(),
+            self.inner.goal().to_array()
+        )
+    }
     #[getter]
     fn tau(&self) -> f64 {
         self.inner.tau()

@@ -356,6 +356,16 @@ macro_rules! point_classes {
             fn current_goal<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
                 vec_out(py, self.inner.current_goal().as_slice())
             }
+            fn __repr__(&self) -> String {
+                format!(
+                    "{}(D={}, t={:?} s, phase={:.4}, goal={:?})",
+                    $rname,
+                    self.inner.dims(),
+                    self.inner.time(),
+                    self.inner.phase(),
+                    self.inner.goal().as_slice()
+                )
+            }
             #[getter]
             fn tau(&self) -> f64 {
                 self.inner.tau()
