@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from ._constants import MAX_KERNELS, MIN_STEP_REL, QUAT_MIN_NORM
-from ._errors import DMPError
+from ._errors import DMPError, DMPWarning
 
 __all__ = [
     "SHOW_MAX_CHARS",
@@ -353,6 +353,13 @@ def as_times(t: Any, name: str = "t") -> np.ndarray:
     return np.ascontiguousarray(a)
 
 
+#: A quaternion argument whose norm is off 1 by more than this draws a DMPWarning (it is still
+#: normalised): a unit quaternion read from a file or a robot is 1 to ~1e-7, so a larger error
+#: means the input is likely not a quaternion in ``w, x, y, z`` order at all. (A check of the
+#: Python layer only: the core normalises without a word, as its callers are programs.)
+QUAT_NORM_WARN = 1e-3
+
+
 def _check_quat_norms(a: np.ndarray, name: str) -> None:
     # the plain sum of squares, and for the rows where it left the normal range the norm scaled
     # by the largest component: huge (1e200) quaternions are valid and must not overflow
@@ -371,18 +378,42 @@ def _check_quat_norms(a: np.ndarray, name: str) -> None:
             f"{name}: quaternion norm {float(np.min(norms)):.3g} < {QUAT_MIN_NORM:g}{where}; "
             "give unit quaternions in w, x, y, z order"
         )
+    off = np.abs(norms - 1.0)
+    if np.any(off > QUAT_NORM_WARN):
+        import warnings
+
+        k = int(np.argmax(off))
+        where = "" if a.ndim == 1 else f" (row {k})"
+        warnings.warn(
+            f"{name}: quaternion norm {float(norms[k]):.6g}{where} is not 1 (off by more than "
+            f"{QUAT_NORM_WARN:g}); it is normalised, but a non-unit 'quaternion' is often "
+            "something else (angles, scalar-last x, y, z, w order): check the input",
+            DMPWarning,
+            stacklevel=4,
+        )
+
+
+def _rotation_quats(x: Any) -> Any:
+    """A ``scipy.spatial.transform.Rotation`` (anything with ``as_quat`` and ``as_matrix``) as
+    scalar-first quaternions; SciPy's ``as_quat()`` is scalar last. Anything else unchanged."""
+    if callable(getattr(x, "as_quat", None)) and callable(getattr(x, "as_matrix", None)):
+        q = np.asarray(x.as_quat(), dtype=np.float64)
+        return np.concatenate([q[..., 3:], q[..., :3]], axis=-1)
+    return x
 
 
 def as_quat(x: Any, name: str) -> np.ndarray:
-    """A finite quaternion ``(4,)`` in ``w, x, y, z`` order with norm >= QUAT_MIN_NORM."""
-    a = as_vector(x, name, 4)
+    """A finite quaternion ``(4,)`` in ``w, x, y, z`` order with norm >= QUAT_MIN_NORM; a
+    ``scipy.spatial.transform.Rotation`` is accepted (converted from its scalar-last order)."""
+    a = as_vector(_rotation_quats(x), name, 4)
     _check_quat_norms(a, name)
     return a
 
 
 def as_quats(x: Any, name: str, n: int | None = None) -> np.ndarray:
-    """A quaternion sequence ``(T, 4)``, ``w, x, y, z``; sign flips are allowed."""
-    a = as_rows(x, name, 4, n)
+    """A quaternion sequence ``(T, 4)``, ``w, x, y, z``; sign flips are allowed; a
+    ``Rotation`` stack is accepted."""
+    a = as_rows(_rotation_quats(x), name, 4, n)
     _check_quat_norms(a, name)
     return a
 

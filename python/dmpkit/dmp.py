@@ -16,7 +16,7 @@ import numpy as np
 from . import _validate as v
 from ._backend import BACKENDS, engines
 from ._constants import BRANCHES, FORMULATIONS, INITIAL_VELOCITIES, INTEGRATORS, TRAIN_METHODS
-from ._errors import DMPError
+from ._errors import DMPError, DMPWarning
 from ._files import write_atomic
 from .coupling import obstacle_arg
 from .options import Backend, Branch, Formulation, InitialVelocity, Integrator, TrainMethod
@@ -25,11 +25,6 @@ from .runners import CartesianRunner, OrientationRunner, PointRunner
 from .trajectory import CartesianTrajectory, OrientationTrajectory, PositionTrajectory, Trajectory
 
 __all__ = ["DMP", "PositionDMP", "OrientationDMP", "CartesianDMP", "DMPWarning"]
-
-
-class DMPWarning(UserWarning):
-    """A demonstration that can be encoded but will generalise poorly (e.g. ``original`` with a
-    nearly equal start and goal coordinate, amplified more than 100x)."""
 
 
 class _DMPBase:

@@ -1,0 +1,62 @@
+"""Inputs that look valid but are probably not what was meant get a word: a warning or an
+accepted conversion, never a silently wrong result."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+from helpers import BACKENDS, Q0, QG, Q, T, fitted
+
+import dmpkit
+
+
+class FakeRotation:
+    """Duck-typed like ``scipy.spatial.transform.Rotation``: ``as_quat()`` is scalar last."""
+
+    def __init__(self, q_wxyz):
+        self.q = np.asarray(q_wxyz, float)
+
+    def as_quat(self):
+        return np.concatenate([self.q[..., 1:], self.q[..., :1]], axis=-1)
+
+    def as_matrix(self):  # only its presence matters here
+        return np.eye(3)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_a_quaternion_far_from_unit_norm_is_warned_about_and_normalised(backend):
+    m = fitted("orientation", backend)
+    ref = m.rollout(Q0, QG, dt=0.01).quat
+    with pytest.warns(dmpkit.DMPWarning, match=r"q_goal: quaternion norm 2 .*not 1"):
+        got = m.rollout(Q0, 2.0 * QG, dt=0.01).quat
+    np.testing.assert_allclose(got, ref, rtol=0, atol=1e-12)
+    with pytest.warns(dmpkit.DMPWarning, match=r"q: quaternion norm .* \(row 0\)"):
+        dmpkit.OrientationDMP(n_kernels=10, backend=backend).fit(T, np.vstack([Q[:1] * 1.1, Q[1:]]))
+    # round-off of a unit quaternion stays silent
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        m.rollout(Q0, QG * (1 + 1e-7), dt=0.01)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_rotation_objects_are_read_in_their_scalar_last_order(backend):
+    m = fitted("orientation", backend)
+    ref = m.rollout(Q0, QG, dt=0.01)
+    got = m.rollout(FakeRotation(Q0), FakeRotation(QG), dt=0.01)
+    np.testing.assert_array_equal(got.quat, ref.quat)
+    fit_ref = dmpkit.OrientationDMP(n_kernels=10, backend=backend).fit(T, Q)
+    fit_rot = dmpkit.OrientationDMP(n_kernels=10, backend=backend).fit(T, FakeRotation(Q))
+    np.testing.assert_array_equal(fit_rot.weights, fit_ref.weights)
+
+
+def test_scipy_rotations_when_installed():
+    transform = pytest.importorskip("scipy.spatial.transform")
+    r = transform.Rotation.from_rotvec([0.0, 0.0, np.pi / 2])
+    q = dmpkit.quaternion.to_scalar_first(r.as_quat())
+    m = fitted("orientation", "rust")
+    a = m.rollout(Q0, r, dt=0.01).quat
+    b = m.rollout(Q0, q, dt=0.01).quat
+    np.testing.assert_array_equal(a, b)
+    np.testing.assert_allclose(abs(a[-1] @ q), 1.0, atol=1e-3)
