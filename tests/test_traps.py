@@ -60,3 +60,22 @@ def test_scipy_rotations_when_installed():
     b = m.rollout(Q0, q, dt=0.01).quat
     np.testing.assert_array_equal(a, b)
     np.testing.assert_allclose(abs(a[-1] @ q), 1.0, atol=1e-3)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_time_stamps_in_milliseconds_are_warned_about(backend):
+    y = np.stack([T, T**2, np.sin(T)], axis=1)
+    with pytest.warns(dmpkit.DMPWarning, match=r"t: the time stamps look like milliseconds"):
+        dmpkit.PositionDMP(n_kernels=10, backend=backend).fit(T * 1000 * 60, y)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        dmpkit.PositionDMP(n_kernels=10, backend=backend).fit(T, y)  # seconds: silent
+
+
+def test_a_rollout_of_more_than_a_million_samples_is_warned_about():
+    m = fitted("position", "rust")
+    with pytest.warns(dmpkit.DMPWarning, match=r"1000001 samples.*milliseconds"):
+        m.rollout(m.demo_start, m.demo_goal, dt=1e-3, duration=1000.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        m.rollout(m.demo_start, m.demo_goal, dt=1e-3, duration=10.0)

@@ -309,7 +309,8 @@ def as_times(t: Any, name: str = "t") -> np.ndarray:
             t = np.asarray(t)  # a list of numpy datetimes becomes a datetime64 array
         except (TypeError, ValueError, OverflowError):
             pass  # as_array reports it
-    if isinstance(t, np.ndarray) and t.dtype.kind in "mM":
+    dated = isinstance(t, np.ndarray) and t.dtype.kind in "mM"  # its unit is known
+    if dated:
         a = _datetime_seconds(t, name)
     else:
         try:
@@ -335,6 +336,18 @@ def as_times(t: Any, name: str = "t") -> np.ndarray:
             f"{name}: time stamps must be strictly increasing, but {name}[{k + 1}] = {a[k + 1]} "
             f"<= {name}[{k}] = {a[k]}"
         )
+    if not dated and float(a[-1] - a[0]) >= MS_DURATION and d_max >= MS_STEP:
+        med_ms = float(np.median(d))
+        if med_ms >= MS_STEP:
+            import warnings
+
+            warnings.warn(
+                f"{name}: the time stamps look like milliseconds (median step {med_ms:g}, "
+                f"duration {float(a[-1] - a[0]):g}); dmpkit takes seconds: pass {name} / 1000 "
+                "if they are milliseconds",
+                DMPWarning,
+                stacklevel=3,
+            )
     # the median is at most the longest step: when no step is below MIN_STEP_REL times the
     # longest, none is below that fraction of the median, and the median is not needed
     if d_min >= MIN_STEP_REL * d_max:
@@ -352,6 +365,12 @@ def as_times(t: Any, name: str = "t") -> np.ndarray:
         )
     return np.ascontiguousarray(a)
 
+
+#: Demonstration time stamps whose median step is at least MS_STEP over at least MS_DURATION
+#: look like milliseconds (a demonstration sampled at 1 Hz or slower for a minute is rare; a
+#: 500 Hz one stamped in ms has 2 "s" steps): a DMPWarning, not a refusal.
+MS_STEP = 1.0
+MS_DURATION = 60.0
 
 #: A quaternion argument whose norm is off 1 by more than this draws a DMPWarning (it is still
 #: normalised): a unit quaternion read from a file or a robot is 1 to ~1e-7, so a larger error

@@ -8,6 +8,7 @@ engines check everything again that depends on the math (math.md §5–7 refusal
 from __future__ import annotations
 
 import json
+import math
 import warnings
 from typing import Any
 
@@ -25,6 +26,11 @@ from .runners import CartesianRunner, OrientationRunner, PointRunner
 from .trajectory import CartesianTrajectory, OrientationTrajectory, PositionTrajectory, Trajectory
 
 __all__ = ["DMP", "PositionDMP", "OrientationDMP", "CartesianDMP", "DMPWarning"]
+
+
+#: Rollouts longer than this many samples draw a DMPWarning (a unit mistake, usually: a
+#: 2-s demonstration stamped in milliseconds replays for 2000 s, 10^6 samples at 2 ms).
+LONG_ROLLOUT_SAMPLES = 1_000_000
 
 
 class _DMPBase:
@@ -188,6 +194,24 @@ class _DMPBase:
             v.option(integrator, "integrator", INTEGRATORS),
             v.option(initial_velocity, "initial_velocity", INITIAL_VELOCITIES),
         )
+
+    def _warn_long(self, dt: float, tau: float | None, duration: float | None) -> None:
+        """A DMPWarning before a rollout of more than LONG_ROLLOUT_SAMPLES samples: such a run
+        is usually a unit mistake (time stamps in milliseconds, dt in ms) rather than intended.
+        """
+        if not self.fitted:
+            return  # the engine refuses it with its own message
+        if duration is None:
+            duration = self.duration_demo * (self.tau_demo if tau is None else tau) / self.tau_demo
+        samples = math.floor(duration / dt + 0.5) + 1
+        if samples > LONG_ROLLOUT_SAMPLES:
+            warnings.warn(
+                f"this rollout has {samples} samples ({duration:g} s at dt = {dt:g} s): if that "
+                "is not meant, check the units (time stamps and dt in seconds, not "
+                "milliseconds); a control loop can step a runner instead (start())",
+                DMPWarning,
+                stacklevel=3,
+            )
 
     @staticmethod
     def _exec(
@@ -374,6 +398,7 @@ class DMP(_DMPBase):
         """
         d = self._dims()
         dt_, tau_, dur, integ, iv = self._exec(dt, tau, duration, integrator, initial_velocity)
+        self._warn_long(dt_, tau_, dur)
         out = self._engine.rollout(
             v.as_vector(start, "start", d),
             v.as_vector(goal, "goal", d),
@@ -431,6 +456,7 @@ class DMP(_DMPBase):
         """
         d = self._dims()
         dt_, tau_, dur, integ, iv = self._exec(dt, tau, duration, integrator, initial_velocity)
+        self._warn_long(dt_, tau_, dur)
         w = None
         if weights is not None:
             w = v.as_weights(weights, "weights", (-1, self._n_kernels, d))
@@ -709,6 +735,7 @@ class OrientationDMP(_DMPBase):
             ``t``, ``quat`` (K+1, 4), ``omega``, ``omega_dot``, ``error`` (K+1, 3), ``phase``.
         """
         dt_, tau_, dur, integ, iv = self._exec(dt, tau, duration, integrator, initial_velocity)
+        self._warn_long(dt_, tau_, dur)
         out = self._engine.rollout(
             v.as_quat(q_start, "q_start"),
             v.as_quat(q_goal, "q_goal"),
@@ -766,6 +793,7 @@ class OrientationDMP(_DMPBase):
             Arrays with a leading batch axis B; ``t`` and ``phase`` shared.
         """
         dt_, tau_, dur, integ, iv = self._exec(dt, tau, duration, integrator, initial_velocity)
+        self._warn_long(dt_, tau_, dur)
         w = None
         if weights is not None:
             w = v.as_weights(weights, "weights", (-1, self._n_kernels, 3))
@@ -1048,6 +1076,7 @@ class CartesianDMP(_DMPBase):
             orientation error ``error`` (K+1, 3).
         """
         dt_, tau_, dur, integ, iv = self._exec(dt, tau, duration, integrator, initial_velocity)
+        self._warn_long(dt_, tau_, dur)
         pr, orr = _pair(rotation)
         out = self._engine.rollout(
             v.as_vector(start, "start"),
