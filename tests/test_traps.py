@@ -79,3 +79,21 @@ def test_a_rollout_of_more_than_a_million_samples_is_warned_about():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         m.rollout(m.demo_start, m.demo_goal, dt=1e-3, duration=10.0)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_the_estimated_demo_plane_normal_is_exposed(backend):
+    t = np.linspace(0.0, 1.0, 201)
+    ccw = np.stack([np.cos(np.pi * t), np.sin(np.pi * t), 0 * t], axis=1)  # about +z
+    cw = ccw * [1.0, -1.0, 1.0]  # the same arc, clockwise about +z
+    up = dmpkit.PositionDMP(n_kernels=10, backend=backend).fit(t, ccw).demo_plane_normal
+    down = dmpkit.PositionDMP(n_kernels=10, backend=backend).fit(t, cw).demo_plane_normal
+    np.testing.assert_allclose(up, [0, 0, 1], atol=1e-12)
+    np.testing.assert_allclose(down, [0, 0, -1], atol=1e-12)  # signed by the turning sense
+    assert dmpkit.DMP(n_kernels=10, backend=backend).fit(t, ccw[:, :2]).demo_plane_normal is None
+    m = fitted("cartesian", backend)
+    np.testing.assert_array_equal(
+        m.demo_plane_normal, fitted("position", backend).demo_plane_normal
+    )
+    pos, quat = m.demo_start
+    assert pos.shape == (3,) and quat.shape == (4,)

@@ -352,6 +352,20 @@ class DMP(_DMPBase):
         """The demonstration's goal ``g_d``, shape (D,)."""
         return np.asarray(self._engine.demo_goal)
 
+    @property
+    def demo_plane_normal(self) -> np.ndarray | None:
+        """The demonstration plane's unit normal that ``Planar`` uses when no ``demo_normal`` is
+        given, shape (3,), or None (a straight demonstration, or D != 3).
+
+        It is estimated from the demonstration as the direction of least spread of its
+        samples (the last right singular vector of the centred positions), signed so that the
+        demonstration turns counter-clockwise about it (docs/math.md §5): a letter written
+        clockwise on a wall gets the normal pointing into the wall. Give ``Planar``'s
+        ``demo_normal`` when you know the plane.
+        """
+        n = self._part().demo_plane_normal
+        return None if n is None else np.asarray(n)
+
     def rollout(
         self,
         start: Any,
@@ -940,6 +954,26 @@ class CartesianDMP(_DMPBase):
 
     def _part(self) -> Any:
         return self._engine.position
+
+    @property
+    def demo_start(self) -> tuple[np.ndarray, np.ndarray]:
+        """The demonstration's start: position (3,) and quaternion (4,), ``w, x, y, z``."""
+        e = self._engine
+        return np.asarray(e.position.demo_start), np.asarray(e.orientation.demo_start)
+
+    @property
+    def demo_goal(self) -> tuple[np.ndarray, np.ndarray]:
+        """The demonstration's goal: position (3,) and quaternion (4,) (sign-continuous with
+        the start)."""
+        e = self._engine
+        return np.asarray(e.position.demo_goal), np.asarray(e.orientation.demo_goal)
+
+    @property
+    def demo_plane_normal(self) -> np.ndarray | None:
+        """The position demonstration's plane normal that ``Planar`` uses when no
+        ``demo_normal`` is given, shape (3,), or None (see :attr:`DMP.demo_plane_normal`)."""
+        n = self._engine.position.demo_plane_normal
+        return None if n is None else np.asarray(n)
 
     @property
     def demo_initial_error(self) -> np.ndarray:
