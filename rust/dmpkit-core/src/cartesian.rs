@@ -4,7 +4,8 @@
 use nalgebra::Vector3;
 
 use crate::basis::decay_phase;
-use crate::closed_loop::{check_vector, Feedback};
+use crate::closed_loop::Feedback;
+use crate::config::check_point;
 use crate::config::DmpConfig;
 use crate::error::{DmpError, Result};
 use crate::execution::{check_finite_output, check_output_memory, grid, write_point};
@@ -312,10 +313,10 @@ impl CartesianRunner {
     /// `InvalidInput` naming the refused input; those of [`CartesianRunner::step`].
     pub fn step_with(&mut self, dt: f64, fb: &CartesianFeedback<'_>) -> Result<()> {
         if let Some(a) = fb.actual {
-            check_vector(a, 3, "actual")?;
+            check_point(a, 3, "actual")?;
         }
         if let Some(c) = fb.coupling {
-            check_vector(c, 6, "coupling")?;
+            check_point(c, 6, "coupling")?;
         }
         let (pc, oc) = match fb.coupling {
             Some(c) => (Some(&c[..3]), Some(&c[3..])),

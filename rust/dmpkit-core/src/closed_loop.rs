@@ -113,26 +113,6 @@ impl Obstacles {
     }
 }
 
-/// `value` is a finite vector of `d` values, else `InvalidInput` naming it.
-pub(crate) fn check_vector(v: &[f64], d: usize, name: &'static str) -> Result<()> {
-    if v.len() != d {
-        return Err(DmpError::InvalidInput {
-            name,
-            reason: format!("expected {d} values, got {}", v.len()),
-        });
-    }
-    if let Some(i) = v.iter().position(|x| !x.is_finite()) {
-        return Err(DmpError::InvalidInput {
-            name,
-            reason: format!(
-                "component {i} is not finite ({}); a measured state or coupling must be finite",
-                v[i]
-            ),
-        });
-    }
-    Ok(())
-}
-
 /// The phase stopping gain `α_px`: finite and ≥ 0.
 pub(crate) fn check_phase_stop(alpha_px: f64) -> Result<()> {
     if alpha_px.is_finite() && alpha_px >= 0.0 {
@@ -189,7 +169,7 @@ where
         let d = self.state.y.len();
         for (v, name) in [(fb.y, "y"), (fb.yd, "yd"), (fb.coupling, "coupling")] {
             if let Some(v) = v {
-                check_vector(v, d, name)?;
+                crate::config::check_point(v, d, name)?;
             }
         }
         Ok(())

@@ -571,13 +571,13 @@ impl OrientationRunner {
             _ => None,
         };
         if let Some(w) = omega {
-            crate::closed_loop::check_vector(&w, 3, "omega")?;
+            crate::config::check_point(&w, 3, "omega")?;
         }
         let actual = actual_q
             .map(|a| Quat::checked_unit(a, "actual_q"))
             .transpose()?;
         if let Some(c) = coupling {
-            crate::closed_loop::check_vector(c, 3, "coupling")?;
+            crate::config::check_point(c, 3, "coupling")?;
         }
         let e = qm.map(|q| self.measured_error(q));
         let e_now = e.unwrap_or(self.exec.state.y);

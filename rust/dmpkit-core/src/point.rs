@@ -7,7 +7,7 @@ use std::sync::Arc;
 use nalgebra::{Dim, Dyn, U3};
 use rayon::prelude::*;
 
-use crate::closed_loop::{check_vector, Feedback, Obstacles};
+use crate::closed_loop::{Feedback, Obstacles};
 use crate::config::{check_curve, check_point, check_positive, check_times, DmpConfig};
 use crate::error::{DmpError, Result};
 use crate::execution::{
@@ -625,7 +625,7 @@ where
     ) -> Result<()> {
         let d = self.dims();
         if let Some(a) = actual {
-            check_vector(a, d, "actual")?;
+            check_point(a, d, "actual")?;
         }
         let next = self.next_goal(dt)?;
         let stop_error2 = self.stop_error2(y, actual);

@@ -640,11 +640,6 @@ where
         let g = self.gains;
         let d = s.y.len();
         // the coupling term, held over the step, in every stage's right-hand side
-        let couple = |w: &Scratch<D>, r: &mut Vector<D>| {
-            if w.coupled {
-                *r += &w.coupling;
-            }
-        };
         match integrator {
             Integrator::Euler => {
                 for i in 0..d {
@@ -659,25 +654,19 @@ where
                     w.z2[i] = s.z[i] + s.r[i] * hh;
                 }
                 law.rhs_into(g, &w.y2, &w.z2, &w.fh, xh, &mut w.r2);
-                if w.coupled {
-                    w.r2 += &w.coupling;
-                }
+                add_coupling(w.coupled, &w.coupling, &mut w.r2);
                 for i in 0..d {
                     w.y3[i] = s.y[i] + w.z2[i] * hh;
                     w.z3[i] = s.z[i] + w.r2[i] * hh;
                 }
                 law.rhs_into(g, &w.y3, &w.z3, &w.fh, xh, &mut w.r3);
-                if w.coupled {
-                    w.r3 += &w.coupling;
-                }
+                add_coupling(w.coupled, &w.coupling, &mut w.r3);
                 for i in 0..d {
                     w.y4[i] = s.y[i] + w.z3[i] * h;
                     w.z4[i] = s.z[i] + w.r3[i] * h;
                 }
                 law.rhs_into(g, &w.y4, &w.z4, &w.f1, x1, &mut w.r4);
-                if w.coupled {
-                    w.r4 += &w.coupling;
-                }
+                add_coupling(w.coupled, &w.coupling, &mut w.r4);
                 let h6 = h / 6.0;
                 for i in 0..d {
                     s.y[i] += (s.z[i] + w.z2[i] * 2.0 + w.z3[i] * 2.0 + w.z4[i]) * h6;
@@ -689,7 +678,7 @@ where
         s.f.copy_from(&w.f1);
         let State { y, z, f, r, .. } = s;
         law.rhs_into(g, y, z, f, x1, r);
-        couple(w, r);
+        add_coupling(w.coupled, &w.coupling, r);
     }
 
     /// Recomputes the cached right-hand side of `s` with the coupling of `w` (after the state or
@@ -698,9 +687,7 @@ where
     pub fn refresh_coupled(&self, law: &Law<D>, s: &mut State<D>, w: &Scratch<D>) {
         let State { y, z, f, x, r, .. } = s;
         law.rhs_into(self.gains, y, z, f, *x, r);
-        if w.coupled {
-            *r += &w.coupling;
-        }
+        add_coupling(w.coupled, &w.coupling, r);
     }
 
     /// One runner step (math.md §7) that keeps the state when the result would not be finite.
@@ -724,6 +711,17 @@ where
             s.assign(saved);
             Err(overflow_in_step())
         }
+    }
+}
+
+/// `r += C` when the coupling `C` is on (math.md §11).
+#[inline(always)]
+fn add_coupling<D: Dim>(on: bool, coupling: &Vector<D>, r: &mut Vector<D>)
+where
+    DefaultAllocator: Alloc<D>,
+{
+    if on {
+        *r += coupling;
     }
 }
 

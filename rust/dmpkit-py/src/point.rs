@@ -282,7 +282,8 @@ macro_rules! point_classes {
                 coupling: Option<&Bound<'_, PyAny>>,
             ) -> Res<()> {
                 let dt = real(dt, "dt")?;
-                self.fed_step(dt, y, yd, actual, coupling)
+                let fed = PointFed::read(y, yd, actual, coupling, self.inner.dims())?;
+                Ok(self.run_fed(&fed, dt)?)
             }
 
             /// [`step`], then writes `pos (D), vel (D), acc (D), phase` into `out` (3D + 1,).
@@ -297,26 +298,9 @@ macro_rules! point_classes {
                 coupling: Option<&Bound<'_, PyAny>>,
             ) -> Res<()> {
                 let n = 3 * self.inner.dims() + 1;
-                let open = [y, yd, actual, coupling].iter().all(|a| a.is_none_or(|o| o.is_none()));
-                if open {
-                    return step_into(dt, out, n, |dt, o| {
-                        self.inner.step(dt)?;
-                        self.inner.write_state(o);
-                        Ok(())
-                    });
-                }
-                let d = self.inner.dims();
-                let (y, yd) = (opt_vector(y, "y", d)?, opt_vector(yd, "yd", d)?);
-                let actual = opt_vector(actual, "actual", d)?;
-                let coupling = opt_vector(coupling, "coupling", d)?;
+                let fed = PointFed::read(y, yd, actual, coupling, self.inner.dims())?;
                 step_into(dt, out, n, |dt, o| {
-                    self.inner.step_with(
-                        dt,
-                        y.as_deref(),
-                        yd.as_deref(),
-                        actual.as_deref(),
-                        coupling.as_deref(),
-                    )?;
+                    self.run_fed(&fed, dt)?;
                     self.inner.write_state(o);
                     Ok(())
                 })
@@ -377,29 +361,24 @@ macro_rules! point_classes {
         }
 
         impl $runner {
-            fn fed_step(
-                &mut self,
-                dt: f64,
-                y: Option<&Bound<'_, PyAny>>,
-                yd: Option<&Bound<'_, PyAny>>,
-                actual: Option<&Bound<'_, PyAny>>,
-                coupling: Option<&Bound<'_, PyAny>>,
-            ) -> Res<()> {
-                let open = [y, yd, actual, coupling].iter().all(|a| a.is_none_or(|o| o.is_none()));
-                if open {
-                    return Ok(self.inner.step(dt)?);
+            /// One step with the inputs of `fed`: the open-loop step when none is given.
+            fn run_fed(&mut self, fed: &PointFed, dt: f64) -> Result<(), dmpkit_core::DmpError> {
+                let PointFed {
+                    y,
+                    yd,
+                    actual,
+                    coupling,
+                } = fed;
+                if y.is_none() && yd.is_none() && actual.is_none() && coupling.is_none() {
+                    return self.inner.step(dt);
                 }
-                let d = self.inner.dims();
-                let (y, yd) = (opt_vector(y, "y", d)?, opt_vector(yd, "yd", d)?);
-                let actual = opt_vector(actual, "actual", d)?;
-                let coupling = opt_vector(coupling, "coupling", d)?;
-                Ok(self.inner.step_with(
+                self.inner.step_with(
                     dt,
                     y.as_deref(),
                     yd.as_deref(),
                     actual.as_deref(),
                     coupling.as_deref(),
-                )?)
+                )
             }
         }
     };
@@ -421,3 +400,29 @@ point_classes!(
     Dyn,
     Model::Dmp
 );
+
+/// The optional inputs of a point runner's step (math.md §11), converted; `None` for each one
+/// not given (all `None`: the open-loop step).
+struct PointFed {
+    y: Option<Vec<f64>>,
+    yd: Option<Vec<f64>>,
+    actual: Option<Vec<f64>>,
+    coupling: Option<Vec<f64>>,
+}
+
+impl PointFed {
+    fn read(
+        y: Option<&Bound<'_, PyAny>>,
+        yd: Option<&Bound<'_, PyAny>>,
+        actual: Option<&Bound<'_, PyAny>>,
+        coupling: Option<&Bound<'_, PyAny>>,
+        d: usize,
+    ) -> Res<PointFed> {
+        Ok(PointFed {
+            y: opt_vector(y, "y", d)?,
+            yd: opt_vector(yd, "yd", d)?,
+            actual: opt_vector(actual, "actual", d)?,
+            coupling: opt_vector(coupling, "coupling", d)?,
+        })
+    }
+}
