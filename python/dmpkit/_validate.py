@@ -460,21 +460,28 @@ def batch_items(
     convert_one: Any,
     convert_rows: Any,
     items: int | None,
+    fixed_by: str = "weights",
 ) -> tuple[np.ndarray, np.ndarray]:
     """Starts and goals of a batch as ``(B, ·)`` arrays. Either may be a single point, shared
-    by every item (broadcast); ``items`` is B when a weight batch fixes it."""
+    by every item (broadcast); ``items`` is B when something else fixes it: a weight batch, or
+    (a Cartesian batch) the other part's rows, named by ``fixed_by``."""
     arrays = []
     for x, name in zip((starts, goals), names):
-        a = _array(x, name)
+        a = _array(_rotation_quats(x), name)  # a Rotation stack: its (B, 4) quaternions
         arrays.append((convert_one(a, name) if a.ndim == 1 else convert_rows(a, name), name))
     rows = [a.shape[0] for a, _ in arrays if a.ndim == 2]
     if len(rows) == 2 and rows[0] != rows[1]:
         raise DMPError(f"{names[1]}: {rows[1]} goals for {rows[0]} starts; give one goal per start")
     if items is not None and rows and rows[0] != items:
         what = names[0] if arrays[0][0].ndim == 2 else names[1]
+        if fixed_by == "weights":
+            raise DMPError(
+                f"weights: {items} weight sets for {rows[0]} rows of {what}; give one weight "
+                "set per item, or one start and one goal for all"
+            )
         raise DMPError(
-            f"weights: {items} weight sets for {rows[0]} rows of {what}; give one weight set "
-            "per item, or one start and one goal for all"
+            f"{what}: {rows[0]} rows for a batch of {items} items ({fixed_by} has {items}); give "
+            "one row per item, or one value shared by all"
         )
     b = items if items is not None else (rows[0] if rows else None)
     if b is None:
@@ -488,6 +495,16 @@ def batch_items(
         for a, _ in arrays
     )
     return out[0], out[1]
+
+
+def leading_rows(x: Any) -> int | None:
+    """The number of rows of a ``(B, ·)`` batch argument, or None for a single value (or
+    something the converters will refuse with the reason)."""
+    try:
+        shape = np.shape(_rotation_quats(x))
+    except (TypeError, ValueError):
+        return None
+    return int(shape[0]) if len(shape) == 2 else None
 
 
 def _real(v: Any, name: str) -> float:

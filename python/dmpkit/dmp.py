@@ -21,7 +21,7 @@ from ._errors import DMPError, DMPWarning
 from ._files import write_atomic
 from .coupling import obstacle_arg
 from .options import Backend, Branch, Formulation, InitialVelocity, Integrator, TrainMethod
-from .rotation import RotationLike, rotation_arg
+from .rotation import Planar, RotationLike, rotation_arg
 from .runners import CartesianRunner, OrientationRunner, PointRunner
 from .trajectory import CartesianTrajectory, OrientationTrajectory, PositionTrajectory, Trajectory
 
@@ -183,6 +183,32 @@ class _DMPBase:
     def _warn(messages: list[str]) -> None:
         for m in messages:
             warnings.warn(m, DMPWarning, stacklevel=3)
+
+    def _note_estimated_normal(
+        self, rotation: Any, normal: np.ndarray | None, name: str = "rotation"
+    ) -> None:
+        """A DMPWarning when ``global`` uses ``Planar`` without ``demo_normal``: the
+        demonstration plane's normal is then estimated, and its sign (set by the direction the
+        demonstration turns, docs/math.md §5) decides whether the motion comes out mirrored on
+        the execution plane -- a clockwise letter would be written mirror-inverted on a wall
+        were the normal signed otherwise."""
+        if (
+            not isinstance(rotation, Planar)
+            or rotation.demo_normal is not None
+            or self._params["formulation"] != "global"
+        ):
+            return
+        shown = (
+            "" if normal is None else f" ({np.array2string(normal, precision=3, separator=', ')})"
+        )
+        warnings.warn(
+            f"{name}: Planar without demo_normal uses the demonstration plane's normal "
+            f"estimated from the demo{shown}, signed so that the demo turns counter-clockwise "
+            "about it; if the demo was drawn on a known plane, pass "
+            "Planar(exec_normal, demo_normal=...) to fix the side it is seen from",
+            DMPWarning,
+            stacklevel=3,
+        )
 
     @staticmethod
     def _start_options(
@@ -424,6 +450,7 @@ class DMP(_DMPBase):
             iv,
             obstacles=obstacle_arg(obstacles),
         )
+        self._note_estimated_normal(rotation, self.demo_plane_normal)
         return self._trajectory(*out)
 
     def rollout_batch(
@@ -484,6 +511,7 @@ class DMP(_DMPBase):
         )
         rot = rotation_arg(rotation, dims=d)
         out = self._engine.rollout_batch(s, g, dt_, tau_, dur, rot, integ, iv, w)
+        self._note_estimated_normal(rotation, self.demo_plane_normal)
         return self._trajectory(*out)
 
     def with_weights(self, weights: Any) -> Any:
@@ -562,7 +590,7 @@ class DMP(_DMPBase):
         """
         d = self._dims()
         tau_, integ, iv = self._start_options(tau, integrator, initial_velocity)
-        return self._engine.start(
+        run = self._engine.start(
             v.as_vector(start, "start", d),
             v.as_vector(goal, "goal", d),
             tau_,
@@ -573,6 +601,8 @@ class DMP(_DMPBase):
             goal_filter=v.optional_positive(goal_filter, "goal_filter"),
             obstacles=obstacle_arg(obstacles),
         )
+        self._note_estimated_normal(rotation, self.demo_plane_normal)
+        return run
 
 
 class PositionDMP(DMP):
@@ -761,6 +791,7 @@ class OrientationDMP(_DMPBase):
             iv,
             v.option(branch, "branch", BRANCHES),
         )
+        self._note_estimated_normal(rotation, None)
         return OrientationTrajectory(*out)
 
     def rollout_batch(
@@ -831,6 +862,7 @@ class OrientationDMP(_DMPBase):
             v.option(branch, "branch", BRANCHES),
             w,
         )
+        self._note_estimated_normal(rotation, None)
         return OrientationTrajectory(*out)
 
     def with_weights(self, weights: Any) -> OrientationDMP:
@@ -902,7 +934,7 @@ class OrientationDMP(_DMPBase):
             The runner of the backend (:class:`dmpkit.runners.OrientationRunner`).
         """
         tau_, integ, iv = self._start_options(tau, integrator, initial_velocity)
-        return self._engine.start(
+        run = self._engine.start(
             v.as_quat(q_start, "q_start"),
             v.as_quat(q_goal, "q_goal"),
             tau_,
@@ -913,6 +945,8 @@ class OrientationDMP(_DMPBase):
             phase_stop=v.non_negative(phase_stop, "phase_stop"),
             goal_filter=v.optional_positive(goal_filter, "goal_filter"),
         )
+        self._note_estimated_normal(rotation, None)
+        return run
 
 
 def _pair(rotation: Any) -> tuple[Any, Any]:
@@ -1060,6 +1094,28 @@ class CartesianDMP(_DMPBase):
         self._engine = engine
         return self
 
+    def fit_pqs(self, t: Any, pqs: Any, tau: float | None = None) -> CartesianDMP:
+        """Learn a pose demonstration given in movement_primitives' and pytransform3d's (T, 7)
+        layout (:meth:`fit` with ``y = pqs[:, :3]``, ``q = pqs[:, 3:]``).
+
+        Parameters
+        ----------
+        t : array_like, shape (T,)
+            Time stamps in seconds.
+        pqs : array_like, shape (T, 7)
+            ``x, y, z, qw, qx, qy, qz`` per sample (scalar-first quaternions, as
+            pytransform3d writes them).
+        tau : float, optional
+            The demonstration's time constant ``tau_d``; default its duration.
+
+        Returns
+        -------
+        CartesianDMP
+            ``self``, fitted.
+        """
+        a = v.as_rows(pqs, "pqs", 7)
+        return self.fit(t, a[:, :3], a[:, 3:], tau=tau)
+
     def rollout(
         self,
         start: Any,
@@ -1127,7 +1183,133 @@ class CartesianDMP(_DMPBase):
             v.option(branch, "branch", BRANCHES),
             obstacles=obstacle_arg(obstacles),
         )
+        self._note_pair(pr, orr)
         return CartesianTrajectory(*out)
+
+    def rollout_batch(
+        self,
+        starts: Any,
+        goals: Any,
+        q_starts: Any,
+        q_goals: Any,
+        dt: float = 0.002,
+        *,
+        tau: float | None = None,
+        rotation: Any = "free",
+        integrator: Integrator = "euler",
+        duration: float | None = None,
+        initial_velocity: InitialVelocity = "zero",
+        branch: Branch = "demo",
+        weights: Any = None,
+        orientation_weights: Any = None,
+    ) -> CartesianTrajectory:
+        """Many pose executions at once (all cores, GIL released in the Rust backend): item
+        ``b`` is exactly ``rollout(starts[b], goals[b], q_starts[b], q_goals[b], ...)``.
+
+        Parameters
+        ----------
+        starts, goals : array_like, shape (B, 3) or (3,)
+            Start and goal positions, one row per item; a single (3,) is shared by every item.
+        q_starts, q_goals : array_like, shape (B, 4) or (4,)
+            Start and goal orientations ``w, x, y, z`` (or ``Rotation`` stacks), per item or
+            shared.
+        dt : float, default 0.002
+            Integration step and sample spacing in seconds, shared by every item.
+        tau : float, optional
+            Temporal scaling, shared; default the demo's ``tau_d``.
+        rotation : spec or (position spec, orientation spec), default "free"
+            As for :meth:`rollout`; each item's ``R_g`` by the same rule.
+        integrator : {"euler", "rk4"}, default "euler"
+            Forward Euler or classic RK4 with the phase exact at the stage times.
+        duration : float, optional
+            Length of the rollouts in seconds; default ``T_d tau / tau_d``.
+        initial_velocity : {"zero", "demo"}, default "zero"
+            ``z0 = 0``, or the demo's initial velocity mapped by the formulation.
+        branch : {"demo", "short", "long"}, default "demo"
+            Which way the orientation turns, as for :meth:`rollout`.
+        weights, orientation_weights : array_like, shape (B, N, 3), optional
+            One set of position / orientation kernel weights per item (policy search); item
+            ``b`` is then the rollout of ``with_weights(weights[b], orientation_weights[b])``.
+
+        Returns
+        -------
+        CartesianTrajectory
+            ``pos``, ``vel``, ``acc``, ``quat``, ``omega``, ``omega_dot``, ``error`` with a
+            leading batch axis B; ``t`` and ``phase`` (K+1,) shared.
+
+        Notes
+        -----
+        Without obstacles or phase stopping the position and orientation parts of a pose
+        rollout only share the phase, so the batch runs each part's batch on the same step
+        plan; obstacles are not taken here (use :meth:`rollout` per item).
+        """
+        dt_, tau_, dur, integ, iv = self._exec(dt, tau, duration, integrator, initial_velocity)
+        self._warn_long(dt_, tau_, dur)
+        n = self._n_kernels
+        wp = None if weights is None else v.as_weights(weights, "weights", (-1, n, 3))
+        wo = (
+            None
+            if orientation_weights is None
+            else v.as_weights(orientation_weights, "orientation_weights", (-1, n, 3))
+        )
+        if wp is not None and wo is not None and wp.shape[0] != wo.shape[0]:
+            raise DMPError(
+                f"orientation_weights: {wo.shape[0]} weight sets for {wp.shape[0]} position "
+                "weight sets; give one of each per item"
+            )
+        # B is fixed by the weights, else by the first (B, .) argument; the others must agree
+        items, fixed_by = None, "weights"
+        if wp is not None or wo is not None:
+            items = (wp if wp is not None else wo).shape[0]  # type: ignore[union-attr]
+        else:
+            pairs = (
+                (starts, "starts"),
+                (goals, "goals"),
+                (q_starts, "q_starts"),
+                (q_goals, "q_goals"),
+            )
+            for x, name in pairs:
+                rows = v.leading_rows(x)
+                if rows is not None:
+                    items, fixed_by = rows, name
+                    break
+        s, g = v.batch_items(
+            starts,
+            goals,
+            ("starts", "goals"),
+            lambda a, name: v.as_vector(a, name),
+            lambda a, name: v.as_rows(a, name),
+            items,
+            fixed_by,
+        )
+        qs, qg = v.batch_items(
+            q_starts,
+            q_goals,
+            ("q_starts", "q_goals"),
+            v.as_quat,
+            v.as_quats,
+            s.shape[0],
+            fixed_by,
+        )
+        pr, orr = _pair(rotation)
+        e = self._engine
+        t, pos, vel, acc, phase = e.position.rollout_batch(
+            s, g, dt_, tau_, dur, rotation_arg(pr, "rotation[0]"), integ, iv, wp
+        )
+        _, quat, omega, omega_dot, _, error = e.orientation.rollout_batch(
+            qs,
+            qg,
+            dt_,
+            tau_,
+            dur,
+            rotation_arg(orr, "rotation[1]"),
+            integ,
+            iv,
+            v.option(branch, "branch", BRANCHES),
+            wo,
+        )
+        self._note_pair(pr, orr)
+        return CartesianTrajectory(t, pos, vel, acc, quat, omega, omega_dot, phase, error)
 
     def start(
         self,
@@ -1188,7 +1370,7 @@ class CartesianDMP(_DMPBase):
         """
         tau_, integ, iv = self._start_options(tau, integrator, initial_velocity)
         pr, orr = _pair(rotation)
-        return self._engine.start(
+        run = self._engine.start(
             v.as_vector(start, "start"),
             v.as_vector(goal, "goal"),
             v.as_quat(q_start, "q_start"),
@@ -1203,6 +1385,12 @@ class CartesianDMP(_DMPBase):
             goal_filter=v.optional_positive(goal_filter, "goal_filter"),
             obstacles=obstacle_arg(obstacles),
         )
+        self._note_pair(pr, orr)
+        return run
+
+    def _note_pair(self, position: Any, orientation: Any) -> None:
+        self._note_estimated_normal(position, self.demo_plane_normal, "rotation[0]")
+        self._note_estimated_normal(orientation, None, "rotation[1]")
 
 
 def model_from_json(text: str, backend: Backend = "rust") -> DMP | OrientationDMP | CartesianDMP:

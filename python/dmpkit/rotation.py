@@ -1,7 +1,8 @@
 """How the ``global`` formulation chooses its scaling rotation ``R_g`` (math.md §5, paper IV-A).
 
 ``rotation=`` accepts ``"free"`` (eq. 20), :class:`Workbench` (eqs. 22-23), :class:`Planar`
-(eq. 21) or a ``(3, 3)`` rotation matrix (checked). For a :class:`~dmpkit.CartesianDMP` it may be
+(eq. 21) or a ``(3, 3)`` rotation matrix (checked; a ``scipy.spatial.transform.Rotation`` is
+taken as its matrix). For a :class:`~dmpkit.CartesianDMP` it may be
 a pair ``(position_rotation, orientation_rotation)``; a single value serves both parts.
 """
 
@@ -98,6 +99,11 @@ def rotation_arg(rotation: Any, name: str = "rotation", dims: int | None = 3) ->
             else _direction(rotation.demo_normal, f"{name}.demo_normal")
         )
         return ("planar", _direction(rotation.exec_normal, f"{name}.exec_normal"), demo, None)
+    if callable(getattr(rotation, "as_matrix", None)) and callable(
+        getattr(rotation, "as_quat", None)
+    ):
+        # a scipy.spatial.transform.Rotation (or alike): its matrix, checked as any other
+        rotation = rotation.as_matrix()
     m = None
     if not isinstance(rotation, (tuple, dict)):
         try:

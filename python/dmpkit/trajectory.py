@@ -155,3 +155,13 @@ class CartesianTrajectory(_Samples):
     omega_dot: np.ndarray
     phase: np.ndarray
     error: np.ndarray
+
+    def as_pqs(self) -> np.ndarray:
+        """The poses in movement_primitives' and pytransform3d's layout.
+
+        Returns
+        -------
+        ndarray, shape (K+1, 7) or (B, K+1, 7)
+            ``x, y, z, qw, qx, qy, qz`` per sample (a new array).
+        """
+        return np.concatenate([self.pos, self.quat], axis=-1)
