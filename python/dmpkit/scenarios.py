@@ -435,7 +435,7 @@ def robot_feasibility(s: Scenario, execution: CartesianTrajectory) -> dict[str, 
     -------
     dict
         The :data:`CLIK_KEYS`: ``joint_limit_violations`` and ``velocity_limit_violations`` (runs of
-        samples beyond a limit), ``peak_joint_speed_ratio`` (max |q_dot_i| / q_dot_max,i),
+        samples beyond a limit), ``peak_joint_speed_ratio`` (max ``|q_dot_i| / q_dot_max,i``),
         ``max_tracking_error`` (m), ``feasible`` (no violation and tracked within 1 cm /
         0.05 rad) and ``robot_note`` (why CLIK could not run, e.g. a start out of reach).
     """
