@@ -19,20 +19,58 @@ from typing import Any
 import numpy as np
 
 from ._errors import DMPError
+from ._task_metrics import (
+    CRITICAL_TILT,
+    EARLY_FRACTION,
+    MIN_SEPARATION,
+    SPILL_ANGLES_DEG,
+    TRANSPORT_DISTANCE,
+    WILSON_CONFIDENCE,
+    EarlyBurst,
+    SpillReport,
+    StrokeGap,
+    TransportTilt,
+    early_burst,
+    reach_violations,
+    spill,
+    spill_at_angles,
+    stroke_gap,
+    tool_tilt,
+    transport_tilt,
+    wilson_interval,
+)
 from ._validate import as_array, as_quat, as_quats, as_rows, as_times, as_vector
 from .quaternion import make_sign_continuous, quat_conj, quat_mul, quat_normalize
 from .rotation import RotationLike, scaling_rotation
 
 __all__ = [
+    "CRITICAL_TILT",
+    "EARLY_FRACTION",
+    "MIN_SEPARATION",
+    "SPILL_ANGLES_DEG",
+    "TRANSPORT_DISTANCE",
+    "WILSON_CONFIDENCE",
+    "EarlyBurst",
+    "SpillReport",
+    "StrokeGap",
+    "TransportTilt",
     "angular_velocity",
     "axis_angle",
+    "early_burst",
     "global_scaling",
     "initial_orientation_error",
     "orientation_error",
     "original_scaling",
     "peak_speed_ratio",
     "plane_deviation",
+    "reach_violations",
     "shape_distortion",
+    "spill",
+    "spill_at_angles",
+    "stroke_gap",
+    "tool_tilt",
+    "transport_tilt",
+    "wilson_interval",
     "workbench_penetration",
 ]
 
