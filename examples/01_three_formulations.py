@@ -1,4 +1,7 @@
-"""Train the three formulations on one demonstration and execute them to a new start and goal.
+"""Three formulations, one demonstration
+=====================================
+
+Train the three formulations on one demonstration and execute them to a new start and goal.
 
 The demonstration is the paper's free-space reach (shipped with dmpkit). ``global`` keeps its
 shape (rotated and scaled as a whole); ``original`` stretches each axis by its own ratio; ``bio``

@@ -1,4 +1,7 @@
-"""Step a Cartesian DMP inside a (simulated) 500 Hz control loop and move the goal half way.
+"""A Cartesian DMP in a 500 Hz control loop
+========================================
+
+Step a Cartesian DMP inside a (simulated) 500 Hz control loop and move the goal half way.
 
 ``run.step_into(dt, state)`` advances one step without allocating and writes
 ``pos (3), vel (3), acc (3), quat (4, w x y z), omega (3), omega_dot (3), phase`` into ``state``;

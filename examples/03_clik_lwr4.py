@@ -1,7 +1,10 @@
-"""Train a Cartesian DMP on one demonstration, execute it to a new goal on the KUKA LWR 4+ through
+"""CLIK on the KUKA LWR 4+
+=======================
+
+Train a Cartesian DMP on one demonstration, execute it to a new goal on the KUKA LWR 4+ through
 closed-loop inverse kinematics at 500 Hz, and ask whether the robot can do it.
 
-Run:  python examples/clik_lwr4.py
+Run: ``python examples/03_clik_lwr4.py``
 """
 
 from __future__ import annotations

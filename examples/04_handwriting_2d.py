@@ -1,4 +1,7 @@
-"""Handwriting in 2-D: four letter-like strokes learned by a 2-D ``dmpkit.DMP`` with each
+"""Handwriting in 2-D
+==================
+
+Handwriting in 2-D: four letter-like strokes learned by a 2-D ``dmpkit.DMP`` with each
 formulation, reproduced, then written from a new start to a new goal.
 
 The strokes are in the style of the LASA handwriting data set (smooth pen paths of a few
@@ -216,7 +219,7 @@ def save_figure(results: dict, out_dir: Path) -> Path:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=(__doc__ or "").partition("\n")[0])
     parser.add_argument("--out", type=Path, help="folder for the figure (default: a temp folder)")
     args = parser.parse_args()
 

@@ -1,4 +1,7 @@
-"""A joint-space DMP on the KUKA LWR 4+: learn a 7-joint motion as a 7-D ``dmpkit.DMP``, replay
+"""A joint-space DMP on the KUKA LWR 4+
+====================================
+
+A joint-space DMP on the KUKA LWR 4+: learn a 7-joint motion as a 7-D ``dmpkit.DMP``, replay
 it to a new joint goal and check the replay against the robot's joint and joint-speed limits.
 
 The demonstration is the joint path of the arm following a Cartesian reach (a reach with a lift,
@@ -145,7 +148,7 @@ def save_figure(
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=(__doc__ or "").partition("\n")[0])
     parser.add_argument("--out", type=Path, help="folder for the figure (default: a temp folder)")
     args = parser.parse_args()
 

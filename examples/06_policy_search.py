@@ -1,4 +1,7 @@
-"""Policy search over a DMP's weights: PI^BB makes a learned reach pass through a via-point.
+"""Policy search over the weights (PI^BB)
+======================================
+
+Policy search over a DMP's weights: PI^BB makes a learned reach pass through a via-point.
 
 A 2-D ``dmpkit.DMP`` learns a smooth reach from one demonstration. The task then asks for the
 same start and goal but a path through a via-point the demonstration misses, with little
@@ -154,7 +157,7 @@ def save_figure(demo: np.ndarray, before: np.ndarray, after: np.ndarray, history
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=(__doc__ or "").partition("\n")[0])
     parser.add_argument("--out", type=Path, help="folder for the figure (default: a temp folder)")
     parser.add_argument("--updates", type=int, default=UPDATES, help=f"default {UPDATES}")
     args = parser.parse_args()

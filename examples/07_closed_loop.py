@@ -1,4 +1,7 @@
-"""Closed-loop execution (docs/math.md §11): an obstacle on the path, a goal that moves, a robot
+"""Closed-loop execution
+=====================
+
+Closed-loop execution (docs/math.md §11): an obstacle on the path, a goal that moves, a robot
 that is held back, and a speed-limited KUKA LWR 4+ that the DMP waits for.
 
 Four experiments on one learned reach, each printed with its verdict (thresholds fixed below):
@@ -180,7 +183,7 @@ def figures(out_dir: Path, y, obs, goal, held, speed) -> list[Path]:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=(__doc__ or "").partition("\n")[0])
     parser.add_argument("--out", type=Path, help="folder for the figures (default: a temp folder)")
     args = parser.parse_args()
     t, y, q = demonstration()

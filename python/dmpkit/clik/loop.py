@@ -47,8 +47,9 @@ def track(
 
     Implements, at every control step ``k``, ``q̇_k = J⁺ [ṗ_d + K_p (p_d − p); ω_d + K_o e_o]``
     with ``e_o = 2 log(σ Q_d ⊗ Q̄)``, ``J⁺ = Jᵀ (J Jᵀ + λ² I₆)⁻¹`` and ``q_{k+1} = q_k + q̇_k dt``
-    (paper, section VI). Joint speeds and positions are never clipped: limit excursions are
-    reported in :attr:`TrackingResult.violations`.
+    (paper, section VI). By default joint speeds and positions are not clipped: limit
+    excursions are reported in :attr:`TrackingResult.violations` (``clip_speed=True`` scales
+    a too-fast command down instead).
 
     Parameters
     ----------
