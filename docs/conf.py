@@ -77,6 +77,5 @@ os.environ.setdefault("DMPKIT_GALLERY_OUT", str(OUT_ROOT))
 
 html_theme = "furo"
 html_title = f"dmpkit {release}"
-html_static_path = ["_static"]
 html_show_sourcelink = False
 html_theme_options = {"navigation_with_keys": True}

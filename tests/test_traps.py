@@ -97,3 +97,15 @@ def test_the_estimated_demo_plane_normal_is_exposed(backend):
     )
     pos, quat = m.demo_start
     assert pos.shape == (3,) and quat.shape == (4,)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_the_step_size_hint_suggests_rk4_only_when_euler_is_in_use(backend):
+    m = fitted("position", backend)
+    start, goal = np.zeros(3), np.full(3, 0.1)
+    with pytest.raises(dmpkit.DMPError, match=r"dt = 1\.0 s is too large") as euler:
+        m.rollout(start, goal, dt=1.0)
+    assert "(or integrator='rk4' or a larger tau)" in str(euler.value)
+    with pytest.raises(dmpkit.DMPError, match=r"dt = 1\.0 s is too large") as rk4:
+        m.rollout(start, goal, dt=1.0, integrator="rk4")
+    assert str(rk4.value).endswith("(or a larger tau)"), str(rk4.value)
