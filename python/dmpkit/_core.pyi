@@ -24,6 +24,7 @@ __all__ = [
     "CartesianOrientationView",
     "scaling_rotation",
     "free_rotation_nd",
+    "clik_track_dh",
     "get_memory_limit",
     "set_memory_limit",
     "model_from_json",
@@ -52,6 +53,22 @@ def model_from_json(
     text: str,
 ) -> PositionEngine | OrientationEngine | CartesianEngine | DMPEngine: ...
 def free_rotation_nd(n_d: _F, n: _F) -> _F: ...
+def clik_track_dh(
+    dh: _F,
+    base: _F,
+    tool: _F,
+    q0: _F,
+    pos: _F,
+    vel: _F,
+    quat: _F,
+    omega: _F,
+    dt: float,
+    kp: float,
+    ko: float,
+    damping: float,
+    clip: _F | None = None,
+    clip_margin: float = 0.0,
+) -> tuple[_F, _F, _F, _F, _F]: ...
 def scaling_rotation(
     n_d: _F, n: _F, rotation_spec: _Rotation, demo_plane_normal: _F | None = None
 ) -> _F: ...

@@ -167,6 +167,92 @@ def track(
     dt_, k1 = ref.dt, ref.samples
     pd, vd, qd, wd = ref.pos, ref.vel, ref.quat, ref.omega
 
+    arm = _compiled_arm(robot) if isinstance(ref, TrajectoryReference) else None
+    if arm is not None:
+        # a DH arm tracking a sampled trajectory: the same loop, compiled (GIL released)
+        from .._core import clik_track_dh
+
+        dh, base, tool = arm
+        q_out, qdot_out, pos_out, quat_out, ori_err = clik_track_dh(
+            dh,
+            base,
+            tool,
+            q,
+            *(np.ascontiguousarray(a, dtype=np.float64) for a in (pd, vd, qd, wd)),
+            dt_,
+            kp_,
+            ko_,
+            lam,
+            np.ascontiguousarray(vlimits, dtype=np.float64) if clip_speed else None,
+            CLIP_MARGIN,
+        )
+    else:
+        q_out, qdot_out, pos_out, quat_out, ori_err = _numpy_loop(
+            robot, ref, q, kp_, ko_, lam, bool(clip_speed), vlimits
+        )
+
+    # Vectorised post-processing.
+    t = np.arange(k1) * dt_
+    quat_d = qd / np.linalg.norm(qd, axis=1, keepdims=True)
+    flip = np.sum(quat_out * quat_d, axis=1) < 0.0
+    quat_out[flip] *= -1.0
+    pos_error = np.linalg.norm(pd - pos_out, axis=1)
+    speed_ratio = np.abs(qdot_out) / vlimits
+    height = None
+    if plane is not None:
+        height = (pos_out - plane[0]) @ plane[1]
+    viols = _violations(t, q_out, qdot_out, limits, vlimits, height)
+    return TrackingResult(
+        t=t,
+        q=q_out,
+        qdot=qdot_out,
+        pos=pos_out,
+        quat=quat_out,
+        pos_desired=pd.copy() if isinstance(ref, TrajectoryReference) else pd,
+        quat_desired=quat_d,
+        pos_error=pos_error,
+        ori_error=ori_err,
+        speed_ratio=speed_ratio,
+        workbench_height=height,
+        violations=viols,
+        joint_limits=limits,
+        velocity_limits=vlimits,
+        dt=float(dt_),
+        kp=kp_,
+        ko=ko_,
+        damping=lam,
+        pos_tol=ptol,
+        ori_tol=otol,
+    )
+
+
+def _compiled_arm(robot: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """The DH table ``(n, 4)`` (``d, a, alpha, offset`` per joint), base and tool of a robot
+    whose kinematics are :class:`~dmpkit.robots.DHRobot`'s own (a subclass that overrides them
+    is tracked by the NumPy loop), or None."""
+    from ..robots.dh import DHRobot
+
+    if not isinstance(robot, DHRobot):
+        return None
+    cls = type(robot)
+    if cls._frames is not DHRobot._frames or cls.fk_jacobian is not DHRobot.fk_jacobian:
+        return None
+    return robot._dh_table(), robot.base, robot.tool
+
+
+def _numpy_loop(
+    robot: Any,
+    ref: Any,
+    q: np.ndarray,
+    kp_: float,
+    ko_: float,
+    lam: float,
+    clip_speed: bool,
+    vlimits: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The tracking loop in NumPy: any robot, trajectories and runners alike."""
+    dt_, k1, n = ref.dt, ref.samples, q.shape[0]
+    pd, vd, qd, wd = ref.pos, ref.vel, ref.quat, ref.omega
     # Preallocated outputs; the loop below allocates only small (<= 6 x n) temporaries.
     q_out = np.empty((k1, n))
     qdot_out = np.empty((k1, n))
@@ -213,40 +299,7 @@ def track(
 
     if not (np.all(np.isfinite(q_out)) and np.all(np.isfinite(qdot_out))):
         raise DMPError("track: the joint trajectory diverged (NaN or inf); use damping > 0")
-
-    # Vectorised post-processing.
-    t = np.arange(k1) * dt_
-    quat_d = qd / np.linalg.norm(qd, axis=1, keepdims=True)
-    flip = np.sum(quat_out * quat_d, axis=1) < 0.0
-    quat_out[flip] *= -1.0
-    pos_error = np.linalg.norm(pd - pos_out, axis=1)
-    speed_ratio = np.abs(qdot_out) / vlimits
-    height = None
-    if plane is not None:
-        height = (pos_out - plane[0]) @ plane[1]
-    viols = _violations(t, q_out, qdot_out, limits, vlimits, height)
-    return TrackingResult(
-        t=t,
-        q=q_out,
-        qdot=qdot_out,
-        pos=pos_out,
-        quat=quat_out,
-        pos_desired=pd.copy() if isinstance(ref, TrajectoryReference) else pd,
-        quat_desired=quat_d,
-        pos_error=pos_error,
-        ori_error=ori_err,
-        speed_ratio=speed_ratio,
-        workbench_height=height,
-        violations=viols,
-        joint_limits=limits,
-        velocity_limits=vlimits,
-        dt=float(dt_),
-        kp=kp_,
-        ko=ko_,
-        damping=lam,
-        pos_tol=ptol,
-        ori_tol=otol,
-    )
+    return q_out, qdot_out, pos_out, quat_out, ori_err
 
 
 def _control_steps(steps: Any, duration: Any, dt: float) -> int:

@@ -154,6 +154,10 @@ class DHRobot:
         """Tool pose in the last DH frame, (4, 4)."""
         return self._tool.copy()
 
+    def _dh_table(self) -> np.ndarray:
+        """``(n, 4)``: ``d, a, alpha, offset`` of each joint (the compiled CLIK loop's input)."""
+        return np.ascontiguousarray(np.stack([self._d, self._a, self._alpha, self._offset], 1))
+
     def _q(self, q: Any) -> np.ndarray:
         return as_vector(q, "q", self._n)
 

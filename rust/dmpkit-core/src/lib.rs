@@ -36,6 +36,7 @@
 
 mod basis;
 mod cartesian;
+mod clik;
 mod closed_loop;
 mod config;
 pub mod constants;
@@ -61,6 +62,7 @@ mod train;
 
 pub use basis::{decay_phase, phase_decay, Basis};
 pub use cartesian::{CartesianDmp, CartesianFeedback, CartesianRunner};
+pub use clik::{track as clik_track, ClikGains, ClikTrack, DhArm, PoseReference};
 pub use closed_loop::{Feedback, Obstacles};
 pub use config::{DmpConfig, DmpConfigBuilder, Gains};
 pub use error::{DmpError, Result};

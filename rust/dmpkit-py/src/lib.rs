@@ -2,6 +2,7 @@
 //! it holds no math. Every core error becomes `dmpkit.DMPError` through `convert::to_py`.
 
 mod cartesian;
+mod clik;
 mod convert;
 mod errors;
 mod fitted;
@@ -128,6 +129,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<cartesian::CartesianRunner>()?;
     m.add_class::<cartesian::CartesianPositionView>()?;
     m.add_class::<cartesian::CartesianOrientationView>()?;
+    m.add_function(wrap_pyfunction!(clik::clik_track_dh, m)?)?;
     m.add_function(wrap_pyfunction!(scaling_rotation, m)?)?;
     m.add_function(wrap_pyfunction!(free_rotation_nd, m)?)?;
     m.add_function(wrap_pyfunction!(model_from_json, m)?)?;
