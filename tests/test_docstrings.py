@@ -23,6 +23,10 @@ import dmpkit.quaternion  # noqa: E402
 import dmpkit.robots  # noqa: E402
 import dmpkit.runners  # noqa: E402
 import dmpkit.sim  # noqa: E402
+import dmpkit.study.claims  # noqa: E402
+import dmpkit.study.evidence  # noqa: E402
+import dmpkit.study.generator  # noqa: E402
+import dmpkit.study.mc  # noqa: E402
 
 #: numpydoc codes that say something is missing or wrong in the content.
 CONTENT_CHECKS = {
@@ -48,6 +52,10 @@ MODULES = (
     dmpkit.robots,
     dmpkit.runners,
     dmpkit.sim,
+    dmpkit.study.claims,
+    dmpkit.study.evidence,
+    dmpkit.study.generator,
+    dmpkit.study.mc,
 )
 
 

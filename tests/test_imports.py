@@ -14,6 +14,9 @@ import dmpkit
 PACKAGE = Path(dmpkit.__file__).resolve().parent
 #: Layers ``import dmpkit`` must not load (they load on first use).
 LAZY = ("clik", "metrics", "plotting", "reference", "robots", "scenarios", "sim")
+#: Packages ``import dmpkit`` never loads: the paper-reproduction study imports the library,
+#: not the reverse (it is imported by name: ``dmpkit.study.claims``).
+NEVER = ("study",)
 
 
 def module_name(path: Path) -> str:
@@ -84,7 +87,8 @@ def test_no_import_cycle_in_the_package():
 
 def test_import_dmpkit_loads_the_dmp_classes_only():
     code = (
-        f"import sys, dmpkit; print(' '.join(m for m in {LAZY!r} if 'dmpkit.' + m in sys.modules))"
+        "import sys, dmpkit; print(' '.join(m for m in "
+        f"{LAZY + NEVER!r} if 'dmpkit.' + m in sys.modules))"
     )
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert res.stdout.strip() == ""

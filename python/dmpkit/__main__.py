@@ -79,22 +79,20 @@ def _fmt(value: Any, spec: str, scale: float = 1.0) -> str:
 
 
 def _robot_cell(mt: dict[str, Any]) -> str:
-    if mt["feasible"] is None:
+    if mt["robot_label"] is None:
         return "n/a"
-    if mt["joint_limit_violations"] is None:
-        return "start unreachable"
+    if not mt["robot_starts"]:
+        return mt["robot_label"]
     faults = [
-        f"{mt[key]} {label}"
+        f"{label} {mt[key]}"
         for key, label in (
-            ("joint_limit_violations", "joint-limit"),
-            ("velocity_limit_violations", "speed-limit"),
+            ("joint_limit_starts", "joint limit"),
+            ("velocity_limit_starts", "speed"),
         )
         if mt[key]
     ]
-    if not faults and not mt["feasible"]:
-        faults.append("not tracked")
-    verdict = "feasible" if mt["feasible"] else "NO: " + ", ".join(faults)
-    return f"{verdict} ({100 * mt['peak_joint_speed_ratio']:.0f}%)"
+    extra = f"; {', '.join(faults)}" if faults else ""
+    return f"{mt['robot_label']} ({100 * mt['peak_joint_speed_ratio']:.0f}%{extra})"
 
 
 def _axis(v: list[float]) -> str:
@@ -115,7 +113,7 @@ def _scaling_cell(mt: dict[str, Any], suffix: str) -> str:
 def _metric_rows(results: dict[str, dict[str, sc.Outcome]], notes: list[str]) -> list[str]:
     head = (
         f"{'scenario':<10}{'formulation':<12}{'shape':>8}{'orient.':>9}{'off plane':>11}"
-        f"{'below table':>13}{'peak v':>8}{'peak w':>8}  robot (CLIK on the LWR 4+)"
+        f"{'below table':>13}{'peak v':>8}{'peak w':>8}  robot: starts feasible (CLIK, LWR 4+)"
     )
     unit = f"{'':<22}{'dist.':>8}{'dist.':>9}{'mm':>11}{'mm':>13}{'x demo':>8}{'x demo':>8}"
     lines = [head, unit, "-" * _WIDTH]
@@ -170,9 +168,11 @@ def format_table(results: dict[str, dict[str, sc.Outcome]]) -> str:
         "curve e_Q(t). "
         "off plane: largest distance from the task plane. below table: deepest point under the "
         "table z = 0. peak v, peak w: peak linear and angular speed over the demo's. robot: "
-        "CLIK tracking (math.md §9) from the inverse kinematics of the start pose (seeded at the "
-        "robot's home posture); feasible = no joint-limit or speed-limit violation and "
-        "tracked; (%) = peak joint speed over its limit."
+        f"CLIK tracking (math.md §9) with the task's tool from {sc.ROBOT_STARTS} start "
+        "configurations spread along the arm's self-motion; feasible from f/m = from f of the "
+        "m starts no joint-limit or speed-limit violation and tracked within 1 cm / 0.05 rad; "
+        "(%) = median peak joint speed over its limit; joint limit n, speed n = starts with "
+        "such a violation."
     )
     lines.extend(textwrap.wrap(legend, _WIDTH))
     for s in (sc.SCENARIOS[name] for name in results):
@@ -243,13 +243,37 @@ def reproduce(args: argparse.Namespace) -> int:
             f"{demo.t[-1]:.2f} s; shape distortion {status} ({time.perf_counter() - t0:.2f} s)",
             flush=True,
         )
-    metrics = {name: {f: o.metrics for f, o in by_f.items()} for name, by_f in results.items()}
-    (out / "metrics.json").write_text(json.dumps(_jsonable(metrics), indent=2) + "\n")
+    from .study import claims as cl  # the claims read the outcomes through the public API
+
+    t0 = time.perf_counter()
+    evidence = cl.collect(results)
+    rows = cl.evaluate(evidence)
+    metrics: dict[str, Any] = {
+        name: {f: o.metrics for f, o in by_f.items()} for name, by_f in results.items()
+    }
+    metrics["claims"] = [cl.as_json(r) for r in rows]
     table = format_table(results)
     (out / "table.txt").write_text(table + "\n", encoding="utf-8")
     print()
     print(table)
     print()
+    print(f"claims ({time.perf_counter() - t0:.1f} s): " + cl.summary(rows))
+    print()
+    extra_files = ["claims.md"]
+    cell = None
+    if args.mc:
+        from .study import mc
+
+        print(f"study: {args.mc} generated demonstrations per scenario, seed {args.seed}")
+        study = mc.run_study(args.mc, args.seed, clik=not args.no_clik)
+        shipped = {name: {f: o.metrics for f, o in by_f.items()} for name, by_f in results.items()}
+        metrics["study"] = mc.as_json(study, shipped)
+        (out / "study.md").write_text(mc.to_markdown(study, shipped) + "\n", encoding="utf-8")
+        extra_files.append("study.md")
+        cell = mc.study_cells(study)
+        print(f"study done in {study.seconds:.0f} s")
+    (out / "claims.md").write_text(cl.to_markdown(rows, cell) + "\n", encoding="utf-8")
+    (out / "metrics.json").write_text(json.dumps(_jsonable(metrics), indent=2) + "\n")
     if args.no_figures:
         figures: list[Path] = []
     elif plotting.available():
@@ -260,7 +284,7 @@ def reproduce(args: argparse.Namespace) -> int:
             "figures skipped: matplotlib is not installed; to draw them, install the plot "
             f"extra: {plotting.INSTALL_HINT}"
         )
-    written = ["metrics.json", "table.txt"] + [p.name for p in figures]
+    written = ["metrics.json", "table.txt", *extra_files] + [p.name for p in figures]
     print(f"wrote {', '.join(written)} to {out} in {time.perf_counter() - t_start:.1f} s")
     return 0
 
@@ -287,6 +311,14 @@ def main(argv: list[str] | None = None) -> int:
     r.add_argument("--out", required=True, metavar="DIR", help="output directory")
     r.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     r.add_argument("--no-clik", action="store_true", help="skip the robot (CLIK) check")
+    r.add_argument(
+        "--mc",
+        type=int,
+        default=0,
+        metavar="N",
+        help="also run the study over N generated demonstrations per scenario",
+    )
+    r.add_argument("--seed", type=int, default=0, metavar="S", help="first seed of the study")
     r.set_defaults(func=reproduce)
     args = parser.parse_args(argv)
     try:

@@ -44,6 +44,7 @@ __all__ = [
     "Outcome",
     "Plane",
     "Scenario",
+    "ROBOT_STARTS",
     "load_demo",
     "robot_feasibility",
     "run",
@@ -63,10 +64,16 @@ SCALING_KEYS = (
     "R_g_orientation_angle_deg",
     "S_g_orientation",
 )
-#: metrics.json keys filled from CLIK on the KUKA LWR 4+ model (``None`` when unavailable).
+#: metrics.json keys filled from CLIK on the KUKA LWR 4+ model from several start configurations
+#: (:func:`robot_feasibility`; ``None`` when not run).
 CLIK_KEYS = (
-    "joint_limit_violations",
-    "velocity_limit_violations",
+    "robot_label",
+    "feasible_starts",
+    "robot_starts",
+    "robot_base",
+    "base_rule",
+    "joint_limit_starts",
+    "velocity_limit_starts",
     "peak_joint_speed_ratio",
     "max_tracking_error",
     "feasible",
@@ -138,6 +145,9 @@ class Scenario:
         The plane the execution must stay on (planar tasks).
     tool_axis : int
         Which tool-frame axis the figures draw along the path (0 x, 1 y, 2 z).
+    tool : tuple of float
+        The tool centre point in the robot's flange frame (m): the scenario's poses are the
+        tool's, and the robot check reaches them with it.
     notes : tuple of str
         What the table should say about the scenario.
     """
@@ -163,6 +173,7 @@ class Scenario:
     workbench: Plane | None = None
     task_plane: Plane | None = None
     tool_axis: int = 2
+    tool: tuple[float, float, float] = (0.0, 0.0, 0.0)
     notes: tuple[str, ...] = ()
 
 
@@ -173,6 +184,15 @@ def _scenario(**kw: Any) -> Scenario:
         kw[key] = quat_normalize(kw[key])
     return Scenario(**kw)
 
+
+# Tools (the paper gives no tool dimensions): the free-space simulation moves the flange itself
+# (section V). The pen of the "R" (section VI, Figs. 6-7): its tip 0.12 m along the flange z (a
+# holder of about 2 cm and a marker protruding about 10 cm; any length in 0.10-0.15 m moves the
+# wrist centre by 3 cm at most), its axis the tool z-axis drawn normal to the wall. The bottle
+# (Figs. 8-9), held by a parallel gripper: the tool point is the bottle's centre, 0.10 m along
+# the flange z (fingers of about 6-7 cm, a bottle of about 3.5 cm radius), its axis the tool
+# y-axis, up at the pouring start.
+_FLANGE, _PEN, _BOTTLE = (0.0, 0.0, 0.0), (0.0, 0.0, 0.12), (0.0, 0.0, 0.10)
 
 # The table is the plane z = 0 of the robot's base frame (the robot stands on it).
 _TABLE = _plane([0.0, 0.0, 0.0], [0.0, 0.0, 1.0])
@@ -204,10 +224,12 @@ SCENARIOS: dict[str, Scenario] = {
             n_kernels=100,
             rotation=Workbench(_E_Z),
             workbench=_TABLE,
+            tool=_FLANGE,
             notes=(
                 "R_g: workbench rotation, p_W = e_z, for position and orientation.",
                 "The paper ran this scenario in simulation only: the execution starts 5 cm above "
-                "the table, 10 cm from the robot's base axis, out of the LWR 4+'s reach.",
+                "the table, 10 cm from the robot's base axis, out of the LWR 4+'s reach from the "
+                "origin; the robot check places the base by the task's reach margin.",
             ),
         ),
         _scenario(
@@ -233,6 +255,7 @@ SCENARIOS: dict[str, Scenario] = {
             orientation_fixed=True,
             task_plane=_plane([0.0, 0.67, 0.0], [0.0, 1.0, 0.0]),
             tool_axis=2,
+            tool=_PEN,
             notes=(
                 "Demo on the table z = 0, execution on the wall y = 0.67; R_g: planar rotation.",
                 "Orientation fixed, tool z-axis normal to the plane: a PositionDMP learns the "
@@ -259,6 +282,7 @@ SCENARIOS: dict[str, Scenario] = {
             rotation=Workbench(_E_Z),
             workbench=_TABLE,
             tool_axis=1,
+            tool=_BOTTLE,
             notes=(
                 "R_g: workbench rotation, p_W = e_z; the bottle's axis is the tool y-axis "
                 "(up at the start, pouring at the goal).",
@@ -424,42 +448,100 @@ def _metrics(
     return out
 
 
-def robot_feasibility(s: Scenario, execution: CartesianTrajectory) -> dict[str, Any]:
-    """Track the execution with CLIK on the KUKA LWR 4+ model (math.md §9) and summarise it.
+#: Start configurations of the robot check, spread along the arm's self-motion.
+ROBOT_STARTS = 10
 
-    This is the one place that talks to :mod:`dmpkit.clik`. The robot stands at the origin of
-    the scenario's frame; its start configuration is the inverse kinematics of the execution's
-    first pose.
+
+#: Placements computed so far, by scenario object (kept alive here, so ids are not reused).
+_PLACEMENTS: dict[int, tuple[Scenario, tuple[np.ndarray, str, np.ndarray]]] = {}
+
+
+def _placement(s: Scenario) -> tuple[np.ndarray, str, np.ndarray]:
+    """The robot's base, the rule that put it there and the start configurations of the
+    scenario's start pose: the same for every formulation (they all start there), so computed
+    once per scenario."""
+    hit = _PLACEMENTS.get(id(s))
+    if hit is not None and hit[0] is s:
+        return hit[1]
+    from .clik import place_base, start_configurations
+    from .robots import KukaLWR4
+
+    base = np.zeros(3)
+    robot = KukaLWR4(tool=s.tool)
+    starts = start_configurations(robot, s.start, s.q_start, ROBOT_STARTS)
+    reach_goal = start_configurations(robot, s.goal, s.q_goal, 1).shape[0] > 0
+    rule = "origin"
+    if starts.shape[0] == 0 or not reach_goal:
+        # the paper's coordinates do not put this task in reach of a robot at the origin (the
+        # free-space scenario was simulated): place the base by the task's two poses alone
+        base = place_base((s.start, s.q_start), (s.goal, s.q_goal), tool=s.tool)
+        starts = start_configurations(
+            KukaLWR4(base=base, tool=s.tool), s.start, s.q_start, ROBOT_STARTS
+        )
+        rule = "placed"
+    base.setflags(write=False)
+    starts.setflags(write=False)
+    _PLACEMENTS[id(s)] = (s, (base, rule, starts))
+    return base, rule, starts
+
+
+def robot_feasibility(s: Scenario, execution: CartesianTrajectory) -> dict[str, Any]:
+    """Track the execution with CLIK on the KUKA LWR 4+ model (math.md §9) from
+    :data:`ROBOT_STARTS` start configurations and summarise it.
+
+    This is the one place that talks to :mod:`dmpkit.clik`. The robot holds the scenario's
+    ``tool``. Its base is the origin of the scenario's frame when the task's new start and goal
+    are both reachable from there, and otherwise the position of :func:`dmpkit.clik.place_base`
+    (chosen from the task's start and goal poses alone, never from an execution). The start
+    configurations are spread along the arm's self-motion at the execution's first pose
+    (:func:`dmpkit.clik.start_configurations`), so the verdict does not hang on one elbow
+    position.
+
+    Parameters
+    ----------
+    s : Scenario
+    execution : CartesianTrajectory
+        The execution to track (world frame).
 
     Returns
     -------
     dict
-        The :data:`CLIK_KEYS`: ``joint_limit_violations`` and ``velocity_limit_violations`` (runs of
-        samples beyond a limit), ``peak_joint_speed_ratio`` (max ``|q_dot_i| / q_dot_max,i``),
-        ``max_tracking_error`` (m), ``feasible`` (no violation and tracked within 1 cm /
-        0.05 rad) and ``robot_note`` (why CLIK could not run, e.g. a start out of reach).
+        The :data:`CLIK_KEYS`: ``robot_label`` ("feasible from f/m"), ``feasible_starts``,
+        ``robot_starts`` (start configurations found), ``robot_base`` (3,) and ``base_rule``
+        ("origin" or "placed"), ``joint_limit_starts`` and ``velocity_limit_starts`` (starts
+        from which a joint range or speed limit is exceeded), ``peak_joint_speed_ratio`` (the
+        median over starts of max ``|q_dot_i| / q_dot_max,i``), ``max_tracking_error`` (the
+        median of the largest position error, m), ``feasible`` (from at least one start: no
+        violation and tracked within 1 cm / 0.05 rad) and ``robot_note``.
     """
-    from . import clik  # loaded here: the reproduction's only use of the robot layers
+    from .clik import feasibility
     from .robots import KukaLWR4
 
     out: dict[str, Any] = dict.fromkeys(CLIK_KEYS)
-    robot = KukaLWR4()
-    try:
-        q0 = clik.initial_configuration(robot, execution.pos[0], execution.quat[0])
-    except DMPError as exc:
-        out["feasible"] = False
-        out["robot_note"] = f"the execution's start pose is out of the LWR 4+'s reach ({exc})"
+    base, rule, starts = _placement(s)
+    out.update(robot_base=base.tolist(), base_rule=rule, robot_starts=int(starts.shape[0]))
+    if starts.shape[0] == 0:
+        out.update(feasible=False, feasible_starts=0, robot_label="unreachable start")
+        out["robot_note"] = "the execution's start pose is out of the LWR 4+'s reach"
         return out
     bench = None if s.workbench is None else (s.workbench.point, s.workbench.normal)
-    res = clik.track(robot, q0, execution, workbench=bench)
-    summary = res.summary()
+    robot = KukaLWR4(base=base, tool=s.tool)
+    rep = feasibility(robot, execution, k=ROBOT_STARTS, workbench=bench, configurations=starts)
+    per = rep.per_start
     out.update(
-        joint_limit_violations=res.counts["joint_limit"],
-        velocity_limit_violations=res.counts["velocity_limit"],
-        peak_joint_speed_ratio=summary["peak_speed_ratio"],
-        max_tracking_error=summary["max_pos_error"],
-        feasible=res.feasible,
+        robot_label=rep.label,
+        feasible_starts=rep.feasible,
+        joint_limit_starts=sum(p.joint_limit_violations > 0 for p in per),
+        velocity_limit_starts=sum(p.velocity_limit_violations > 0 for p in per),
+        peak_joint_speed_ratio=rep.median_peak_speed_ratio,
+        max_tracking_error=float(np.median([p.max_pos_error for p in per])),
+        feasible=rep.feasible > 0,
     )
+    if rule == "placed":
+        out["robot_note"] = (
+            f"base placed at ({', '.join(f'{c:.2f}' for c in base)}) m by the reach-margin rule: "
+            "the task is out of reach of a robot at the origin"
+        )
     return out
 
 

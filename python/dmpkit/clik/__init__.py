@@ -25,7 +25,8 @@ Quaternions are unit, scalar first: ``w, x, y, z``.
 The package: ``loop.py`` (:func:`track`), ``references.py`` (what is tracked: a rollout or a
 runner stepped in the loop, one small class each), ``results.py`` (:class:`TrackingResult`,
 :class:`Violation`), ``ik.py`` (:func:`initial_configuration`), ``_common.py`` (gains, tolerances,
-the pose error and the damped inverse).
+the pose error and the damped inverse), ``starts.py`` (:func:`start_configurations` along the
+self-motion, :func:`feasibility` over them, :func:`place_base`).
 """
 
 from __future__ import annotations
@@ -49,9 +50,23 @@ from .ik import initial_configuration
 from .loop import track
 from .results import TrackingResult, Violation
 from .results import _runs as _runs  # the helper's unit test imports it from here
+from .starts import (
+    FeasibilityReport,
+    StartSummary,
+    arm_angle,
+    feasibility,
+    place_base,
+    start_configurations,
+)
 
 __all__ = [
     "CLIP_MARGIN",
+    "FeasibilityReport",
+    "StartSummary",
+    "arm_angle",
+    "feasibility",
+    "place_base",
+    "start_configurations",
     "DEFAULT_DAMPING",
     "DEFAULT_KO",
     "DEFAULT_KP",
