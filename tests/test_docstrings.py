@@ -25,6 +25,7 @@ import dmpkit.runners  # noqa: E402
 import dmpkit.sim  # noqa: E402
 import dmpkit.study.claims  # noqa: E402
 import dmpkit.study.evidence  # noqa: E402
+import dmpkit.study.figures  # noqa: E402
 import dmpkit.study.generator  # noqa: E402
 import dmpkit.study.mc  # noqa: E402
 
@@ -54,6 +55,7 @@ MODULES = (
     dmpkit.sim,
     dmpkit.study.claims,
     dmpkit.study.evidence,
+    dmpkit.study.figures,
     dmpkit.study.generator,
     dmpkit.study.mc,
 )

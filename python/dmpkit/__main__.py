@@ -261,6 +261,7 @@ def reproduce(args: argparse.Namespace) -> int:
     print()
     extra_files = ["claims.md"]
     cell = None
+    study = None
     if args.mc:
         from .study import mc
 
@@ -277,7 +278,11 @@ def reproduce(args: argparse.Namespace) -> int:
     if args.no_figures:
         figures: list[Path] = []
     elif plotting.available():
+        from .study.figures import save_study_figures
+
         figures = plotting.save_figures(runs, out)
+        demos = {s.name: demo for s, demo, _ in runs}
+        figures += save_study_figures(results, demos, out, study)
     else:
         figures = []
         print(

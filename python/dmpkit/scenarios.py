@@ -28,6 +28,7 @@ import numpy as np
 from . import metrics as m
 from ._constants import ORIGINAL_REFUSE_REL
 from ._errors import DMPError
+from ._task_metrics import EARLY_FRACTION
 from ._validate import show
 from .dmp import CartesianDMP, PositionDMP
 from .quaternion import quat_normalize
@@ -74,6 +75,7 @@ CLIK_KEYS = (
     "base_rule",
     "joint_limit_starts",
     "velocity_limit_starts",
+    "early_velocity_starts",
     "peak_joint_speed_ratio",
     "max_tracking_error",
     "feasible",
@@ -509,7 +511,9 @@ def robot_feasibility(s: Scenario, execution: CartesianTrajectory) -> dict[str, 
         The :data:`CLIK_KEYS`: ``robot_label`` ("feasible from f/m"), ``feasible_starts``,
         ``robot_starts`` (start configurations found), ``robot_base`` (3,) and ``base_rule``
         ("origin" or "placed"), ``joint_limit_starts`` and ``velocity_limit_starts`` (starts
-        from which a joint range or speed limit is exceeded), ``peak_joint_speed_ratio`` (the
+        from which a joint range or speed limit is exceeded), ``early_velocity_starts`` (starts
+        whose first speed violation falls in the first ``EARLY_FRACTION`` of the motion, where
+        ``bio``'s burst is), ``peak_joint_speed_ratio`` (the
         median over starts of max ``|q_dot_i| / q_dot_max,i``), ``max_tracking_error`` (the
         median of the largest position error, m), ``feasible`` (from at least one start: no
         violation and tracked within 1 cm / 0.05 rad) and ``robot_note``.
@@ -533,6 +537,11 @@ def robot_feasibility(s: Scenario, execution: CartesianTrajectory) -> dict[str, 
         feasible_starts=rep.feasible,
         joint_limit_starts=sum(p.joint_limit_violations > 0 for p in per),
         velocity_limit_starts=sum(p.velocity_limit_violations > 0 for p in per),
+        early_velocity_starts=sum(
+            p.first_speed_violation_time is not None
+            and p.first_speed_violation_time <= EARLY_FRACTION * float(execution.t[-1])
+            for p in per
+        ),
         peak_joint_speed_ratio=rep.median_peak_speed_ratio,
         max_tracking_error=float(np.median([p.max_pos_error for p in per])),
         feasible=rep.feasible > 0,

@@ -425,6 +425,8 @@ class StartSummary:
         Largest orientation tracking error (rad).
     first_violation_time : float or None
         Onset of the first violation (s), ``None`` without one.
+    first_speed_violation_time : float or None
+        Onset of the first joint-speed violation (s), ``None`` without one.
     """
 
     q0: tuple[float, ...]
@@ -437,6 +439,7 @@ class StartSummary:
     max_pos_error: float
     max_ori_error: float
     first_violation_time: float | None
+    first_speed_violation_time: float | None = None
 
 
 @dataclass(frozen=True)
@@ -597,6 +600,9 @@ def feasibility(
                 max_pos_error=s["max_pos_error"],
                 max_ori_error=s["max_ori_error"],
                 first_violation_time=s["first_violation_time"],
+                first_speed_violation_time=min(
+                    (x.time for x in res.violations if x.kind == "velocity_limit"), default=None
+                ),
             )
         )
     ratios = [r.peak_speed_ratio for r in rows]

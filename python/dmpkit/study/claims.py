@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from .._task_metrics import EARLY_FRACTION
 from ..scenarios import SCENARIOS, Demonstration, Outcome, load_demo
 from . import evidence as ev
 
@@ -46,6 +47,8 @@ AXISWISE_RATIO = 1.5
 #: A pattern is lost along a coordinate when the execution's extent there falls below this
 #: fraction of the demonstration's.
 LOST_EXTENT = 0.05
+#: Poor tracking: the execution is farther than this from its goal at the nominal end (m).
+GOAL_MISS = 0.01
 #: Off the plane: the path leaves the execution plane by more than this (m).
 OFF_PLANE = 0.01
 #: A frame change moves a frame-independent execution by round-off only (m).
@@ -203,6 +206,7 @@ def collect(
     e = Evidence(results, demos)
     free, pour = SCENARIOS["free"], SCENARIOS["pouring"]
     e.extra["sweep"] = ev.displacement_sweep(free, demos["free"])
+    e.extra["gains"] = ev.gain_sweep(free, demos["free"])
     e.extra["shared_z"] = ev.shared_coordinate_execution(free, demos["free"])
     e.extra["frame"] = ev.frame_independence(free, demos["free"])
     e.extra["printed"] = {
@@ -333,20 +337,45 @@ def _bio_burst(e: Evidence) -> tuple[str, str, str, dict[str, Any]]:
 
 
 def _bio_limits(e: Evidence) -> tuple[str, str, str, dict[str, Any]]:
-    rows = {
-        s: (_m(e, s, "bio", "peak_joint_speed_ratio"), _m(e, s, "bio", "velocity_limit_starts"))
+    keys = ("peak_joint_speed_ratio", "velocity_limit_starts", "early_velocity_starts")
+    measured = {
+        s: [_m(e, s, "bio", k) for k in keys]
         for s in e.results
+        if _m(e, s, "bio", "robot_label") is not None and _m(e, s, "bio", "robot_starts")
     }
-    measured = {s: r for s, r in rows.items() if r[0] is not None}
     if not measured:
         return "no CLIK run", NOT_SHOWN, "the robot check did not run", {}
-    over = any((n or 0) > 0 for _, n in measured.values())
-    value = ", ".join(f"{s} {r * 100:.0f} % ({n} starts over)" for s, (r, n) in measured.items())
-    note = (
-        "median peak joint speed of bio's execution through CLIK, % of the LWR 4+'s limit, and "
-        "the start configurations from which a speed limit is exceeded"
+    early = any(n_early > 0 for _, _, n_early in measured.values())
+    value = ", ".join(
+        f"{s} {r * 100:.0f} % (over from {n} starts, {n_early} early)"
+        for s, (r, n, n_early) in measured.items()
     )
-    return value, SHOWN if over else NOT_SHOWN, note, {s: list(r) for s, r in measured.items()}
+    note = (
+        "median peak joint speed of bio's execution through CLIK (% of the LWR 4+'s limits); "
+        f"starts with a speed violation, and those whose first one is in the first "
+        f"{EARLY_FRACTION:.0%} of the motion (the claim's event)"
+    )
+    return value, SHOWN if early else NOT_SHOWN, note, measured
+
+
+def _bio_gains(e: Evidence) -> tuple[str, str, str, dict[str, Any]]:
+    g = e.extra["gains"]
+    hi_ratio, hi_time = g["early_ratio"][-1], g["early_time"][-1]
+    lo_miss = g["goal_error"][0]
+    early = hi_ratio >= EARLY_BURST_RATIO
+    poor = lo_miss > GOAL_MISS
+    verdict = SHOWN if early and poor else NOT_SHOWN
+    if early != poor:
+        verdict = "depends on the gain: " + ("large ones only" if early else "small ones only")
+    value = (
+        f"α_z {g['gains'][-1]:g}: speed peak at {hi_time:.2f} s (early ratio {hi_ratio:.2f}); "
+        f"α_z {g['gains'][0]:g}: {lo_miss * 1e3:.0f} mm from the goal at the end"
+    )
+    note = (
+        f"early peak: ratio >= {EARLY_BURST_RATIO}; poor tracking: more than "
+        f"{GOAL_MISS * 1e3:.0f} mm from the goal at the nominal end (free-space reach)"
+    )
+    return value, verdict, note, g
 
 
 # -- section IV / V: global ---------------------------------------------------------------------
@@ -549,6 +578,13 @@ CLAIMS: tuple[Claim, ...] = (
         "bio's early velocity may exceed the robot's limits",
         "peak joint speed (CLIK)",
         _bio_limits,
+    ),
+    Claim(
+        "III.8",
+        "III",
+        "bio: large gains peak early, small gains track poorly",
+        "early burst and goal error vs gain",
+        _bio_gains,
     ),
     Claim(
         "IV.1",

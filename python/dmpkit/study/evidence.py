@@ -25,11 +25,13 @@ __all__ = [
     "BOTTLE_MOUTH",
     "CUP_RADIUS",
     "DISPLACEMENT_FRACTIONS",
+    "GAINS",
     "PRINT_ROUNDING",
     "PourGeometry",
     "bio_eq6_as_printed",
     "displacement_sweep",
     "frame_independence",
+    "gain_sweep",
     "pour_geometry",
     "pour_report",
     "printed_numbers_range",
@@ -383,3 +385,39 @@ def cartesian_model(s: Scenario, demo: Demonstration, formulation: str) -> Carte
         The fitted model, ready to roll out.
     """
     return CartesianDMP(**_kw(s, formulation)).fit(demo.t, demo.pos, demo.quat)
+
+
+#: Gains ``alpha_z`` of the bio gain sweep (``beta_z = alpha_z / 4``, critically damped).
+GAINS = (10.0, 20.0, 40.0, 80.0, 160.0, 320.0)
+
+
+def gain_sweep(s: Scenario, demo: Demonstration) -> dict[str, list[float]]:
+    """``bio`` executed to the scenario's new start and goal with each of :data:`GAINS`
+    (section III: large gains give an early velocity peak, small ones poor tracking).
+
+    Parameters
+    ----------
+    s : Scenario
+        The scenario whose new start and goal are used.
+    demo : Demonstration
+        The demonstration ``bio`` is trained on, once per gain.
+
+    Returns
+    -------
+    dict
+        ``gains``; per gain the early burst's ``early_ratio`` and ``early_time`` (s) of the
+        linear speed, and ``goal_error`` (m): the distance from the goal at the end of the
+        nominal duration.
+    """
+    dt = 1.0 / DEMO_RATE_HZ
+    out: dict[str, list[float]] = {"gains": list(GAINS), "early_ratio": [], "early_time": []}
+    out["goal_error"] = []
+    for a in GAINS:
+        kw = {**_kw(s, "bio"), "alpha_z": a, "beta_z": a / 4.0}
+        dmp = PositionDMP(**kw).fit(demo.t, demo.pos)
+        ex = dmp.rollout(s.start, s.goal, dt)
+        burst = m.early_burst(ex.t, ex.vel)
+        out["early_ratio"].append(burst.ratio)
+        out["early_time"].append(burst.time)
+        out["goal_error"].append(float(np.linalg.norm(ex.pos[-1] - s.goal)))
+    return out

@@ -188,6 +188,11 @@ def _collect(
     return verdicts, metrics
 
 
+def _sensitivity_size(n: int) -> int:
+    """Demonstrations of each sensitivity run: a share of the main study's, at least 10."""
+    return max(10, int(math.ceil(SENSITIVITY_SHARE * n)))
+
+
 def run_study(n: int, seed: int = 0, clik: bool = True, sensitivity: bool = True) -> StudyResult:
     """The study over ``n`` generated demonstrations per scenario.
 
@@ -213,7 +218,7 @@ def run_study(n: int, seed: int = 0, clik: bool = True, sensitivity: bool = True
     verdicts, metrics = _collect(range(seed, seed + n), base, "study", clik, n)
     sens: dict[float, dict[str, float]] = {}
     if sensitivity:
-        m = max(10, int(math.ceil(SENSITIVITY_SHARE * n)))
+        m = _sensitivity_size(n)
         for factor in CURVATURE_FACTORS:
             knobs = dataclasses.replace(base, curvature=base.curvature * factor)
             v, _ = _collect(range(seed, seed + m), knobs, f"curvature x{factor:g}", clik, m)
