@@ -39,7 +39,7 @@ def test_shown_rates_are_counted_from_the_verdicts(study):
     doc = json.loads(json.dumps(mc.as_json(study)))  # plain JSON values
     assert set(doc["claims"]) == set(study.verdicts)
     cell = mc.study_cells(study)("IV.1")
-    assert cell.startswith(f"{study.shown('IV.1')[0]}/2 shown")
+    assert cell.startswith(f"shown {study.shown('IV.1')[0]}/2 (")
 
 
 def test_distribution_and_percentile_on_known_values():
@@ -63,7 +63,7 @@ def test_reproduce_mc_writes_the_study(tmp_path, monkeypatch):
         "shipped_percentile" in data["study"]["distributions"]["free"]["global"]["shape_distortion"]
     )
     md = (tmp_path / "claims.md").read_text(encoding="utf-8")
-    assert "1/1 shown" in md or "0/1 shown" in md
+    assert "shown 1/1 (" in md or "shown 0/1 (" in md
     assert (tmp_path / "study.md").read_text().startswith("Study over 1 generated")
 
 

@@ -329,26 +329,30 @@ def as_json(
 
 
 def study_cells(study: StudyResult) -> Callable[[str], str]:
-    """A function giving a claim's study cell: ``k/n shown (95 % CI lo-hi %)``.
+    """A function giving a claim's study cell: the share shown with its Wilson interval, the
+    other verdicts' counts, and the shown-rates of the curvature sensitivity runs.
 
     Parameters
     ----------
     study : StudyResult
-        The study whose shown counts, Wilson intervals and sensitivity shares fill the cells.
+        The study to summarise.
 
     Returns
     -------
     callable
-        Claim id -> its cell, e.g. ``"37/50 shown (61-84 %); curvature x0.5: 70 %, x2: 80 %"``.
+        Claim id -> its cell text, e.g. ``"shown 35/100 (26-45 %); depends on ... 64"``.
     """
 
     def cell(cid: str) -> str:
         k, n, (lo, hi) = study.shown(cid)
+        others = {v: study.verdicts[cid].count(v) for v in set(study.verdicts[cid])}
+        others.pop(cl.SHOWN, None)
+        rest = "".join(f"; {v} {c}" for v, c in sorted(others.items(), key=lambda x: -x[1]))
         sens = ", ".join(
             f"x{f:g}: {100 * s[cid]:.0f} %" for f, s in study.sensitivity.items() if cid in s
         )
-        text = f"{k}/{n} shown ({100 * lo:.0f}-{100 * hi:.0f} %)"
-        return text + (f"; curvature {sens}" if sens else "")
+        text = f"shown {k}/{n} ({100 * lo:.0f}-{100 * hi:.0f} %){rest}"
+        return text + (f"; shown with curvature {sens}" if sens else "")
 
     return cell
 
