@@ -16,6 +16,9 @@ from dmpkit.study import claims as cl
 from dmpkit.study import evidence as ev
 
 VERDICTS = (cl.SHOWN, cl.NOT_SHOWN, cl.CONTRADICTED)
+#: Angle (rad) from the goal orientation at the nominal end of an execution: the DMP's spring
+#: has not fully settled when the phase is at 1 % (about 0.06 rad left on the free reach).
+END_ANGLE = 0.1
 
 
 @pytest.fixture(scope="module")
@@ -109,3 +112,43 @@ def test_a_shared_coordinate_flattens_original_only():
     x = ev.shared_coordinate_execution(s, sc.load_demo("free"))
     assert x["original"]["z_extent_ratio"] < cl.LOST_EXTENT
     assert x["global"]["z_extent_ratio"] > 0.1 and x["bio"]["z_extent_ratio"] > 0.1
+
+
+def test_bio_with_its_law_is_the_plain_bio_rollout_and_eq6_as_printed_kicks_harder():
+    s, demo = sc.SCENARIOS["free"], sc.load_demo("free")
+    x = ev.bio_eq6_as_printed(s, demo)
+    plain = (
+        dmpkit.OrientationDMP(
+            n_kernels=s.n_kernels,
+            alpha_z=s.alpha_z,
+            beta_z=s.beta_z,
+            alpha_x=s.alpha_x,
+            formulation="bio",
+        )
+        .fit(demo.t, demo.quat)
+        .rollout(s.q_start, s.q_goal, 1.0 / sc.DEMO_RATE_HZ)
+    )
+    law = x["law"]["trajectory"]
+    np.testing.assert_allclose(law.quat, plain.quat, rtol=0, atol=1e-12)
+    # the printed sign offsets the initial acceleration by 2 a b (e_Q,0,d - e_Q,0): far larger
+    ratio = x["printed"]["initial_angular_acceleration"] / x["law"]["initial_angular_acceleration"]
+    assert ratio > 10.0
+    # both end near the goal orientation (the nominal duration ends before the spring has fully
+    # settled: within END_ANGLE)
+    for label in ("law", "printed"):
+        q = x[label]["trajectory"].quat[-1]
+        assert 2.0 * np.arccos(min(1.0, abs(q @ s.q_goal))) < END_ANGLE
+
+
+def test_reach_counts_samples_beyond_the_stretched_arm():
+    s = sc.SCENARIOS["pouring"]
+    base, _, _ = sc.robot_placement(s)
+    t = np.linspace(0.0, 1.0, 5)
+    near = np.tile(base + [0.3, 0.0, 0.4], (5, 1))
+    far = near.copy()
+    far[2] = base + [3.0, 0.0, 0.3]
+    zeros = np.zeros((5, 3))
+    q = np.tile([1.0, 0.0, 0.0, 0.0], (5, 1))
+    make = lambda p: dmpkit.CartesianTrajectory(t, p, zeros, zeros, q, zeros, zeros, t, zeros)  # noqa: E731
+    assert ev.reach_report(s, make(near))["outside"] == 0
+    assert ev.reach_report(s, make(far))["outside"] == 1

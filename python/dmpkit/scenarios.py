@@ -48,6 +48,7 @@ __all__ = [
     "ROBOT_STARTS",
     "load_demo",
     "robot_feasibility",
+    "robot_placement",
     "run",
 ]
 
@@ -458,10 +459,28 @@ ROBOT_STARTS = 10
 _PLACEMENTS: dict[int, tuple[Scenario, tuple[np.ndarray, str, np.ndarray]]] = {}
 
 
-def _placement(s: Scenario) -> tuple[np.ndarray, str, np.ndarray]:
-    """The robot's base, the rule that put it there and the start configurations of the
-    scenario's start pose: the same for every formulation (they all start there), so computed
-    once per scenario."""
+def robot_placement(s: Scenario) -> tuple[np.ndarray, str, np.ndarray]:
+    """Where the robot check mounts the LWR 4+ for a scenario, and its start configurations.
+
+    The same for every formulation (they all start at the scenario's start pose), so computed
+    once per scenario and cached: the base is the origin when the task's new start and goal
+    are reachable from there, else :func:`dmpkit.clik.place_base`'s.
+
+    Parameters
+    ----------
+    s : Scenario
+        The scenario (its start and goal poses and tool).
+
+    Returns
+    -------
+    base : ndarray, shape (3,)
+        The base position (m), read-only.
+    rule : {"origin", "placed"}
+        How it was chosen.
+    starts : ndarray, shape (m, 7)
+        Up to :data:`ROBOT_STARTS` start configurations (rad), read-only; ``m = 0`` when the
+        start pose is unreachable.
+    """
     hit = _PLACEMENTS.get(id(s))
     if hit is not None and hit[0] is s:
         return hit[1]
@@ -522,7 +541,7 @@ def robot_feasibility(s: Scenario, execution: CartesianTrajectory) -> dict[str, 
     from .robots import KukaLWR4
 
     out: dict[str, Any] = dict.fromkeys(CLIK_KEYS)
-    base, rule, starts = _placement(s)
+    base, rule, starts = robot_placement(s)
     out.update(robot_base=base.tolist(), base_rule=rule, robot_starts=int(starts.shape[0]))
     if starts.shape[0] == 0:
         out.update(feasible=False, feasible_starts=0, robot_label="unreachable start")

@@ -51,6 +51,10 @@ LOST_EXTENT = 0.05
 GOAL_MISS = 0.01
 #: Off the plane: the path leaves the execution plane by more than this (m).
 OFF_PLANE = 0.01
+#: The orientation pattern is kept when the distortion of the orientation-error curve is below
+#: this (a few times the position training errors seen here).
+ORIENTATION_KEPT = 0.01
+FORMULATIONS = ("original", "bio", "global")
 #: A frame change moves a frame-independent execution by round-off only (m).
 FRAME_TOL = 1e-9
 #: An early burst: the speed's peak in the first 20 % of the motion is at least this fraction
@@ -214,10 +218,18 @@ def collect(
         for way in ("short", "long")
     }
     e.extra["eq6"] = ev.bio_eq6_as_printed(free, demos["free"])
+    e.extra["eq6_robot"] = ev.bio_eq6_on_robot(free, e.extra["eq6"])
     e.extra["pour"] = {
         f: ev.pour_report(pour, o.execution)
         for f, o in results["pouring"].items()
         if o.execution is not None
+    }
+    e.extra["reach"] = {
+        name: {
+            f: ev.reach_report(SCENARIOS[name], o.execution) for f, o in by_f.items() if o.execution
+        }
+        for name, by_f in results.items()
+        if name in ("free", "pouring")
     }
     r = results["planar_r"]
     from ..metrics import stroke_gap
@@ -294,6 +306,19 @@ def _workbench(e: Evidence) -> tuple[str, str, str, dict[str, Any]]:
     return value, verdict, "depth below the table of original's executions", depth
 
 
+def _workspace(e: Evidence) -> tuple[str, str, str, dict[str, Any]]:
+    x = e.extra["reach"]
+    value = ", ".join(
+        f"{name}: {r['original']['outside']} samples out ({r['original']['max_distance']:.2f} of "
+        f"{r['original']['radius']:.2f} m)"
+        for name, r in x.items()
+        if "original" in r
+    )
+    out = any(r["original"]["outside"] > 0 for r in x.values() if "original" in r)
+    note = "original's tool points beyond the stretched arm's reach from the shoulder"
+    return value, SHOWN if out else NOT_SHOWN, note, x
+
+
 def _bio_small(e: Evidence) -> tuple[str, str, str, dict[str, Any]]:
     sw = e.extra["sweep"]
     fr = sw["fractions"]
@@ -332,7 +357,7 @@ def _bio_burst(e: Evidence) -> tuple[str, str, str, dict[str, Any]]:
         f"{law['initial_angular_acceleration']:.3g} / {printed['initial_angular_acceleration']:.3g}"
         " rad/s² (free-space orientation)"
     )
-    nums = {k: {kk: vv for kk, vv in v.items() if kk != "omega"} for k, v in x.items()}
+    nums = {k: {kk: vv for kk, vv in v.items() if kk != "trajectory"} for k, v in x.items()}
     return value, verdict, note, nums
 
 
@@ -345,17 +370,28 @@ def _bio_limits(e: Evidence) -> tuple[str, str, str, dict[str, Any]]:
     }
     if not measured:
         return "no CLIK run", NOT_SHOWN, "the robot check did not run", {}
-    early = any(n_early > 0 for _, _, n_early in measured.values())
-    value = ", ".join(
-        f"{s} {r * 100:.0f} % (over from {n} starts, {n_early} early)"
-        for s, (r, n, n_early) in measured.items()
+    early_law = any(n_early > 0 for _, _, n_early in measured.values())
+    printed = e.extra["eq6_robot"]["printed"]
+    early_printed = printed.get("early_velocity_starts", 0) > 0
+    if early_law == early_printed:
+        verdict = SHOWN if early_law else NOT_SHOWN
+    else:
+        verdict = "depends on eq. 6's sign: " + ("the law" if early_law else "as printed")
+    value = (
+        "law: "
+        + ", ".join(
+            f"{s} {r * 100:.0f} % ({n_early} of {n or 0} over early)"
+            for s, (r, n, n_early) in measured.items()
+        )
+        + f"; eq. 6 as printed, free: {printed.get('median_peak_speed_ratio', 0) * 100:.0f} % "
+        f"({printed.get('early_velocity_starts', 0)} of {printed.get('starts', 0)} over early)"
     )
     note = (
         "median peak joint speed of bio's execution through CLIK (% of the LWR 4+'s limits); "
-        f"starts with a speed violation, and those whose first one is in the first "
-        f"{EARLY_FRACTION:.0%} of the motion (the claim's event)"
+        f"the claim's event: a speed violation starting in the first {EARLY_FRACTION:.0%} of "
+        "the motion, from any start configuration"
     )
-    return value, SHOWN if early else NOT_SHOWN, note, measured
+    return value, verdict, note, {"law": measured, "printed": printed}
 
 
 def _bio_gains(e: Evidence) -> tuple[str, str, str, dict[str, Any]]:
@@ -390,6 +426,19 @@ def _global_keeps(e: Evidence) -> tuple[str, str, str, dict[str, Any]]:
     value = ", ".join(f"{s} {d:.4f} (training {r:.4f})" for s, (d, r) in gaps.items())
     note = f"distortion within {KEPT_SHAPE_MARGIN} of the training error in every scenario"
     return value, SHOWN if ok else CONTRADICTED, note, gaps
+
+
+def _global_keeps_orientation(e: Evidence) -> tuple[str, str, str, dict[str, Any]]:
+    d = {
+        s: {f: _m(e, s, f, "orientation_distortion") for f in FORMULATIONS}
+        for s in ("free", "pouring")
+    }
+    ok = all(v["global"] is not None and v["global"] <= ORIENTATION_KEPT for v in d.values())
+    value = ", ".join(
+        f"{s}: " + ", ".join(f"{f} {_fmt(x, '.4f')}" for f, x in v.items()) for s, v in d.items()
+    )
+    note = f"orientation-error curve distortion of global within {ORIENTATION_KEPT}"
+    return value, SHOWN if ok else CONTRADICTED, note, d
 
 
 def _frame(e: Evidence) -> tuple[str, str, str, dict[str, Any]]:
@@ -587,6 +636,13 @@ CLAIMS: tuple[Claim, ...] = (
         _bio_gains,
     ),
     Claim(
+        "III.9",
+        "III",
+        "original exceeds the robot's workspace",
+        "samples beyond the arm's reach",
+        _workspace,
+    ),
+    Claim(
         "IV.1",
         "IV",
         "global keeps the demonstrated pattern",
@@ -599,6 +655,13 @@ CLAIMS: tuple[Claim, ...] = (
         "global is frame independent (original is not)",
         "move under a frame change",
         _frame,
+    ),
+    Claim(
+        "IV.3",
+        "IV",
+        "global keeps the demonstrated orientation pattern",
+        "orientation-error distortion",
+        _global_keeps_orientation,
     ),
     Claim(
         "V.1",

@@ -29,12 +29,14 @@ __all__ = [
     "PRINT_ROUNDING",
     "PourGeometry",
     "bio_eq6_as_printed",
+    "bio_eq6_on_robot",
     "displacement_sweep",
     "frame_independence",
     "gain_sweep",
     "pour_geometry",
     "pour_report",
     "printed_numbers_range",
+    "reach_report",
     "shared_coordinate_execution",
 ]
 
@@ -322,11 +324,9 @@ def bio_eq6_as_printed(s: Scenario, demo: Demonstration) -> dict[str, Any]:
     Parameters
     ----------
     s : Scenario
-        The scenario: its gains and kernel count, and its new start and goal orientations
-        (``w, x, y, z``) the ``bio`` orientation runs between.
+        The scenario whose new start and goal orientations are used.
     demo : Demonstration
-        The demonstration whose orientation the ``bio`` :class:`OrientationDMP` is trained
-        on; its peak angular speed is the ratios' reference and its duration the runs'.
+        The demonstration ``bio`` is trained on.
 
     Returns
     -------
@@ -334,35 +334,83 @@ def bio_eq6_as_printed(s: Scenario, demo: Demonstration) -> dict[str, Any]:
         For ``"law"`` (the project's) and ``"printed"``: ``peak_angular_speed`` (rad/s),
         ``peak_angular_speed_ratio`` (over the demo's peak), ``initial_angular_acceleration``
         (rad/s², at the first step), the early burst (``early_ratio``, ``early_time``) and
-        ``omega``, the angular velocity at each step (ndarray, shape (n + 1, 3), rad/s).
+        ``trajectory``: the pose execution (``bio``'s position and this orientation), a
+        :class:`~dmpkit.CartesianTrajectory`.
     """
+    from ..trajectory import CartesianTrajectory
+
     dmp = OrientationDMP(**_kw(s, "bio")).fit(demo.t, demo.quat)
     dt = 1.0 / DEMO_RATE_HZ
-    n = int(round(demo.t[-1] / dt))
+    pos = PositionDMP(**_kw(s, "bio")).fit(demo.t, demo.pos).rollout(s.start, s.goal, dt)
+    n = pos.t.shape[0] - 1
     omega_demo = float(np.max(np.linalg.norm(m.angular_velocity(demo.t, demo.quat), axis=1)))
     out: dict[str, Any] = {}
     for label, sign in (("law", 0.0), ("printed", 1.0)):
         run = dmp.start(s.q_start, s.q_goal)
         e0 = np.array(run.error)
         gain = -2.0 * s.alpha_z * s.beta_z * sign
-        omega = np.empty((n + 1, 3))
-        omega[0] = run.omega
-        acc0 = None
+        quat, omega = np.empty((n + 1, 4)), np.empty((n + 1, 3))
+        omega_dot, error = np.zeros((n + 1, 3)), np.empty((n + 1, 3))
+        quat[0], omega[0], error[0] = run.quat, run.omega, run.error
         for k in range(n):
             run.step(dt, coupling=gain * e0 * run.phase)
-            omega[k + 1] = run.omega
-            if acc0 is None:
-                acc0 = float(np.linalg.norm(run.omega_dot))
-        t = np.arange(n + 1) * dt
-        burst = m.early_burst(t, omega)
+            quat[k + 1], omega[k + 1], error[k + 1] = run.quat, run.omega, run.error
+            omega_dot[k + 1] = run.omega_dot
+        burst = m.early_burst(pos.t, omega)
         peak = float(np.max(np.linalg.norm(omega, axis=1)))
         out[label] = {
             "peak_angular_speed": peak,
             "peak_angular_speed_ratio": peak / omega_demo,
-            "initial_angular_acceleration": acc0,
+            "initial_angular_acceleration": float(np.linalg.norm(omega_dot[1])),
             "early_ratio": burst.ratio,
             "early_time": burst.time,
-            "omega": omega,
+            "trajectory": CartesianTrajectory(
+                pos.t, pos.pos, pos.vel, pos.acc, quat, omega, omega_dot, pos.phase, error
+            ),
+        }
+    return out
+
+
+def bio_eq6_on_robot(s: Scenario, eq6: dict[str, Any]) -> dict[str, dict[str, Any]]:
+    """Both signs of ``bio``'s orientation law (:func:`bio_eq6_as_printed`) tracked on the
+    LWR 4+ from the robot check's start configurations (:func:`dmpkit.scenarios.robot_placement`).
+
+    Parameters
+    ----------
+    s : Scenario
+        The scenario (its robot placement and tool).
+    eq6 : dict
+        :func:`bio_eq6_as_printed`'s result for ``s``.
+
+    Returns
+    -------
+    dict
+        For ``"law"`` and ``"printed"``: ``label``, ``starts``, ``median_peak_speed_ratio`` and
+        ``early_velocity_starts`` (starts whose first speed violation falls in the first
+        ``EARLY_FRACTION`` of the motion).
+    """
+    from ..clik import feasibility
+    from ..robots import KukaLWR4
+    from ..scenarios import robot_placement
+
+    base, _, starts = robot_placement(s)
+    out: dict[str, dict[str, Any]] = {}
+    for label in ("law", "printed"):
+        traj = eq6[label]["trajectory"]
+        if starts.shape[0] == 0:
+            out[label] = {"label": "unreachable start", "starts": 0}
+            continue
+        robot = KukaLWR4(base=base, tool=s.tool)
+        rep = feasibility(robot, traj, configurations=starts)
+        early = m.EARLY_FRACTION * float(traj.t[-1])
+        out[label] = {
+            "label": rep.label,
+            "starts": rep.starts,
+            "median_peak_speed_ratio": rep.median_peak_speed_ratio,
+            "early_velocity_starts": sum(
+                p.first_speed_violation_time is not None and p.first_speed_violation_time <= early
+                for p in rep.per_start
+            ),
         }
     return out
 
@@ -421,3 +469,35 @@ def gain_sweep(s: Scenario, demo: Demonstration) -> dict[str, list[float]]:
         out["early_time"].append(burst.time)
         out["goal_error"].append(float(np.linalg.norm(ex.pos[-1] - s.goal)))
     return out
+
+
+def reach_report(s: Scenario, execution: Any) -> dict[str, Any]:
+    """Samples of an execution outside the LWR 4+'s reach: farther from the shoulder (the
+    second joint's axis, ``d_1`` above the base the robot check mounts it on) than the arm
+    stretched (upper arm, forearm, flange and the scenario's tool). A coarse check of
+    "exceeds the workspace" (section III); the robot check's joint limits are the fine one.
+
+    Parameters
+    ----------
+    s : Scenario
+        The scenario (its robot placement and tool).
+    execution : CartesianTrajectory
+        The execution (tool positions, m).
+
+    Returns
+    -------
+    dict
+        ``outside`` (samples), ``radius`` (m) and ``max_distance`` (m, from the shoulder).
+    """
+    from ..robots.kuka_lwr4 import LWR4_D
+    from ..scenarios import robot_placement
+
+    base, _, _ = robot_placement(s)
+    shoulder = np.asarray(base) + np.array([0.0, 0.0, LWR4_D[0]])
+    radius = float(sum(LWR4_D[1:]) + np.linalg.norm(s.tool))
+    dist = np.linalg.norm(execution.pos - shoulder, axis=1)
+    return {
+        "outside": m.reach_violations(execution.pos, shoulder, 0.0, radius),
+        "radius": radius,
+        "max_distance": float(dist.max()),
+    }

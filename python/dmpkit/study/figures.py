@@ -41,10 +41,10 @@ def joint_speed_figure(name: str, outcomes: dict[str, Outcome], path: Path) -> P
     """
     from .. import clik
     from ..robots import KukaLWR4
-    from ..scenarios import _placement
+    from ..scenarios import robot_placement
 
     s = SCENARIOS[name]
-    base, _, starts = _placement(s)
+    base, _, starts = robot_placement(s)
     if starts.shape[0] == 0:
         return None
     robot = KukaLWR4(base=base, tool=s.tool)
