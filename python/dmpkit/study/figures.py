@@ -16,7 +16,14 @@ from ..plotting import COLORS, _pyplot
 from ..scenarios import SCENARIOS, Demonstration, Outcome
 from . import evidence as ev
 
-__all__ = ["joint_speed_figure", "pour_figure", "r_figure", "save_study_figures", "study_figure"]
+__all__ = [
+    "joint_speed_figure",
+    "pour_figure",
+    "r_figure",
+    "reach_figure",
+    "save_study_figures",
+    "study_figure",
+]
 
 _DPI = 90
 
@@ -183,6 +190,50 @@ def r_figure(demo: Demonstration, outcomes: dict[str, Outcome], path: Path) -> P
     return path
 
 
+def reach_figure(name: str, outcomes: dict[str, Outcome], path: Path) -> Path:
+    """The tool's distance from the robot's shoulder against time, each formulation, with the
+    reach boundary (the arm stretched) of :func:`dmpkit.study.evidence.reach_report`.
+
+    Parameters
+    ----------
+    name : str
+        The scenario.
+    outcomes : dict
+        Formulation -> its outcome on the scenario.
+    path : Path
+        The PNG file to write.
+
+    Returns
+    -------
+    Path
+        ``path``, written.
+    """
+    from ..robots.kuka_lwr4 import LWR4_D
+    from ..scenarios import robot_placement
+
+    s = SCENARIOS[name]
+    shoulder = robot_placement(s)[0] + np.array([0.0, 0.0, LWR4_D[0]])
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(8.0, 3.2))
+    radius = None
+    for f, o in outcomes.items():
+        if o.execution is None:
+            continue
+        radius = ev.reach_report(s, o.execution)["radius"]
+        dist = np.linalg.norm(o.execution.pos - shoulder, axis=1)
+        ax.plot(o.execution.t, dist, color=COLORS[f], label=f)
+    if radius is not None:
+        ax.axhline(radius, color="k", ls="--", lw=1.0, label="reach (arm stretched)")
+    ax.set(xlabel="t (s)", ylabel="distance from the shoulder (m)")
+    ax.set_title(f"{s.title}: the tool against the arm's reach", fontsize=10)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=_DPI)
+    plt.close(fig)
+    return path
+
+
 def study_figure(study: Any, path: Path) -> Path:
     """Box plots of the study's metrics per scenario and formulation.
 
@@ -255,6 +306,7 @@ def save_study_figures(
         p = joint_speed_figure(name, results[name], out_dir / f"claims_{name}_joint_speed.png")
         if p is not None:
             out.append(p)
+    out.append(reach_figure("free", results["free"], out_dir / "claims_free_reach.png"))
     if study is not None:
         out.append(study_figure(study, out_dir / "study_distributions.png"))
     return out

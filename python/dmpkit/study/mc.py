@@ -274,6 +274,21 @@ def percentile_of(value: Any, xs: list[Any]) -> float | None:
     return float(100.0 * (np.sum(v < x) + 0.5 * np.sum(v == x)) / v.size)
 
 
+def _distributions(
+    study: StudyResult, shipped: dict[str, dict[str, dict[str, Any]]] | None
+) -> Iterable[tuple[str, str, str, tuple[float, float, float], Any, float | None]]:
+    """Every metric's distribution with the shipped demo's value and percentile (None without
+    ``shipped``)."""
+    for name, by_f in study.metrics.items():
+        for f, by_k in by_f.items():
+            for key, xs in by_k.items():
+                d = distribution(xs)
+                if d is None:
+                    continue
+                value = None if shipped is None else shipped[name][f].get(key)
+                yield name, f, key, d, value, percentile_of(value, xs)
+
+
 def as_json(
     study: StudyResult, shipped: dict[str, dict[str, dict[str, Any]]] | None = None
 ) -> dict[str, Any]:
@@ -307,18 +322,12 @@ def as_json(
             "sensitivity": {f"{f:g}": s.get(cid) for f, s in study.sensitivity.items()},
         }
     dists: dict[str, Any] = {}
-    for name, by_f in study.metrics.items():
-        for f, by_k in by_f.items():
-            for key, xs in by_k.items():
-                d = distribution(xs)
-                if d is None:
-                    continue
-                entry: dict[str, Any] = {"median": d[0], "p5": d[1], "p95": d[2]}
-                if shipped is not None:
-                    value = shipped[name][f].get(key)
-                    entry["shipped"] = value
-                    entry["shipped_percentile"] = percentile_of(value, xs)
-                dists.setdefault(name, {}).setdefault(f, {})[key] = entry
+    for name, f, key, d, value, pct in _distributions(study, shipped):
+        entry: dict[str, Any] = {"median": d[0], "p5": d[1], "p95": d[2]}
+        if shipped is not None:
+            entry["shipped"] = value
+            entry["shipped_percentile"] = pct
+        dists.setdefault(name, {}).setdefault(f, {})[key] = entry
     return {
         "n": study.n,
         "seed": study.seed,
@@ -381,17 +390,10 @@ def to_markdown(study: StudyResult, shipped: dict[str, dict[str, dict[str, Any]]
         "| scenario | formulation | metric | median | 5-95 % | shipped demo | its percentile |",
         "| --- | --- | --- | --- | --- | --- | --- |",
     ]
-    for name, by_f in study.metrics.items():
-        for f, by_k in by_f.items():
-            for key, xs in by_k.items():
-                d = distribution(xs)
-                if d is None:
-                    continue
-                value = shipped[name][f].get(key)
-                pct = percentile_of(value, xs)
-                lines.append(
-                    f"| {name} | {f} | {key} | {d[0]:.4g} | {d[1]:.4g}-{d[2]:.4g} | "
-                    f"{'-' if value is None else format(float(value), '.4g')} | "
-                    f"{'-' if pct is None else format(pct, '.0f')} |"
-                )
+    for name, f, key, d, value, pct in _distributions(study, shipped):
+        lines.append(
+            f"| {name} | {f} | {key} | {d[0]:.4g} | {d[1]:.4g}-{d[2]:.4g} | "
+            f"{'-' if value is None else format(float(value), '.4g')} | "
+            f"{'-' if pct is None else format(pct, '.0f')} |"
+        )
     return "\n".join(lines)
