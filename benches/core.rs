@@ -1,14 +1,15 @@
 //! Criterion benchmarks of the core on the reference problem: one 3-D demonstration of 3851
 //! samples (7.7 s at 500 Hz) with 100 kernels, the same timing in 7 dimensions (a joint-space
-//! motion), least squares up to 6000 samples x 1500 kernels, and batches over goals and over
-//! weight sets. Run `cargo bench --bench core`; CI only compiles them.
+//! motion), least squares up to 6000 samples x 1500 kernels, batches over goals and over
+//! weight sets, and CLIK of the KUKA LWR 4+ tracking 3851 poses. Run `cargo bench --bench core`;
+//! CI only compiles them.
 
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use dmpkit_core::{
-    CartesianDmp, DmpConfig, DynDmp, ExecOptions, Integrator, PositionDmp, RotationSpec,
-    TrainMethod,
+    clik_track, CartesianDmp, ClikGains, DhArm, DmpConfig, DynDmp, ExecOptions, Integrator,
+    PoseReference, PositionDmp, RotationSpec, TrainMethod,
 };
 use nalgebra::Vector3;
 
@@ -189,5 +190,52 @@ fn benches(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(core, benches);
+/// CLIK of the LWR 4+ (DH table of `robots/kuka_lwr4.py`) tracking the poses of a smooth joint
+/// path of 3851 samples at 500 Hz, from its first configuration (default gains and damping).
+fn clik(c: &mut Criterion) {
+    let h = std::f64::consts::FRAC_PI_2;
+    let eye = [
+        1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0,
+    ];
+    let arm = DhArm::new(
+        &[0.3105, 0.0, 0.40, 0.0, 0.39, 0.0, 0.078],
+        &[0.0; 7],
+        &[h, -h, -h, h, h, -h, 0.0],
+        &[0.0; 7],
+        &eye,
+        &eye,
+    )
+    .unwrap();
+    let q_at = |k: usize| -> Vec<f64> {
+        let s = k as f64 / (SAMPLES - 1) as f64;
+        let mj = s * s * s * (10.0 - 15.0 * s + 6.0 * s * s);
+        (0..7)
+            .map(|i| 0.2 + 0.1 * i as f64 - 0.5 * mj * (1.0 + 0.2 * i as f64))
+            .collect()
+    };
+    let (mut pos, mut quat) = (Vec::new(), Vec::new());
+    for k in 0..SAMPLES {
+        let (p, q) = arm.pose(&q_at(k)).unwrap();
+        pos.extend(p);
+        quat.extend(q);
+    }
+    let zeros = vec![0.0; 3 * SAMPLES];
+    let reference = PoseReference {
+        pos: &pos,
+        vel: &zeros,
+        quat: &quat,
+        omega: &zeros,
+    };
+    let gains = ClikGains {
+        kp: 10.0,
+        ko: 10.0,
+        damping: 0.01,
+    };
+    let q0 = q_at(0);
+    c.bench_function("clik/lwr4_3851_poses", |b| {
+        b.iter(|| clik_track(&arm, black_box(&q0), &reference, DT, gains, None).unwrap())
+    });
+}
+
+criterion_group!(core, benches, clik);
 criterion_main!(core);

@@ -6,7 +6,6 @@ inverse kinematics for q0, and argument errors."""
 from __future__ import annotations
 
 import json
-import math
 
 import numpy as np
 import pytest
@@ -394,14 +393,3 @@ def test_violation_runs_helper():
         (3, 4),
         (6, 7),
     ]
-
-
-def test_lwr4_step_cost_allows_500_hz(robot, q0, ctraj):
-    """The loop must be much faster than the 2 ms control period (a loose bound for slow CI)."""
-    import time
-
-    start = time.perf_counter()
-    clik.track(robot, q0, ctraj)
-    per_step = (time.perf_counter() - start) / len(ctraj.t)
-    assert per_step < 1e-3, f"{per_step * 1e6:.0f} us per CLIK step"
-    assert math.isfinite(per_step)

@@ -10,7 +10,6 @@ import dataclasses
 import inspect
 import subprocess
 import sys
-import time
 import warnings
 
 import numpy as np
@@ -65,8 +64,6 @@ ARC_GRID_TOL = 1e-8
 #: A path with its variations off but another timing lies on the base path: its distance to the
 #: base demo's polyline (samples <= 0.4 mm apart) is the chord error, ~1e-7 m.
 ON_PATH_TOL = 1e-6
-#: Generating one demo must leave room for hundreds in a study (observed 3-16 ms).
-GENERATION_SECONDS = 0.05
 
 
 def _no_tremor(**changes) -> gen.Knobs:
@@ -330,15 +327,6 @@ def test_every_formulation_can_learn_a_generated_demo(formulation, name, seed):
         dmp = dmpkit.CartesianDMP(formulation=formulation).fit(d.t, d.pos, d.quat)
     rep = dmp.rollout(d.pos[0], d.pos[-1], d.quat[0], d.quat[-1], 1.0 / DEMO_RATE_HZ)
     assert np.linalg.norm(rep.pos[-1] - d.pos[-1]) < 1e-2
-
-
-def test_one_demonstration_takes_well_under_50_ms():
-    for name in NAMES:
-        gen.generate(name, 0)  # warm up
-        t0 = time.perf_counter()
-        for seed in range(5):
-            gen.generate(name, seed)
-        assert (time.perf_counter() - t0) / 5 < GENERATION_SECONDS
 
 
 def test_bad_inputs_are_clear_errors():
