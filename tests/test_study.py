@@ -31,6 +31,12 @@ def test_the_study_is_deterministic_per_seed(study):
     assert set(other.verdicts) == {c.id for c in cl.CLAIMS}
 
 
+def test_worker_processes_give_the_same_study(study):
+    parallel = mc.run_study(2, seed=5, sensitivity=False, jobs=2)
+    assert parallel.verdicts == study.verdicts
+    assert parallel.metrics == study.metrics
+
+
 def test_shown_rates_are_counted_from_the_verdicts(study):
     for cid, verdicts in study.verdicts.items():
         k, n, ci = study.shown(cid)

@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 import textwrap
 import time
@@ -266,7 +267,12 @@ def reproduce(args: argparse.Namespace) -> int:
         from .study import mc
 
         print(f"study: {args.mc} generated demonstrations per scenario, seed {args.seed}")
-        study = mc.run_study(args.mc, args.seed, clik=not args.no_clik)
+        if args.jobs < 0:
+            raise DMPError(
+                f"--jobs: {args.jobs} worker processes; give 1 or more (0: one per core)"
+            )
+        jobs = args.jobs or os.cpu_count() or 1
+        study = mc.run_study(args.mc, args.seed, clik=not args.no_clik, jobs=jobs)
         shipped = {name: {f: o.metrics for f, o in by_f.items()} for name, by_f in results.items()}
         metrics["study"] = mc.as_json(study, shipped)
         (out / "study.md").write_text(mc.to_markdown(study, shipped) + "\n", encoding="utf-8")
@@ -324,6 +330,13 @@ def main(argv: list[str] | None = None) -> int:
         help="also run the study over N generated demonstrations per scenario",
     )
     r.add_argument("--seed", type=int, default=0, metavar="S", help="first seed of the study")
+    r.add_argument(
+        "--jobs",
+        type=int,
+        default=0,
+        metavar="J",
+        help="worker processes of the study (default: one per core; the result is the same)",
+    )
     r.set_defaults(func=reproduce)
     args = parser.parse_args(argv)
     try:

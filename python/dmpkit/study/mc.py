@@ -165,26 +165,55 @@ def _demos(seed: int, knobs: Knobs) -> dict[str, sc.Demonstration]:
     return {name: generate(name, seed, knobs) for name in sc.SCENARIOS}
 
 
+def _one(args: tuple[int, Knobs, bool]) -> tuple[dict[str, str], dict[str, Any]]:
+    """One seed's verdicts and metrics (plain values: a worker process returns them)."""
+    seed, knobs, clik = args
+    rows, results = run_demo(_demos(seed, knobs), clik)
+    verdicts = {r.id: r.verdict for r in rows}
+    metrics = {
+        name: {f: {k: o.metrics.get(k) for k in DISTRIBUTION_KEYS} for f, o in by_f.items()}
+        for name, by_f in results.items()
+    }
+    return verdicts, metrics
+
+
 def _collect(
-    seeds: Iterable[int], knobs: Knobs, label: str, clik: bool, total: int
+    seeds: Iterable[int], knobs: Knobs, label: str, clik: bool, total: int, jobs: int = 1
 ) -> tuple[dict[str, list[str]], dict[str, dict[str, dict[str, list[Any]]]]]:
+    """Every seed's verdicts and metrics, in seed order whatever the number of workers."""
+    tasks = [(seed, knobs, clik) for seed in seeds]
+    done: list[Any] = [None] * len(tasks)
+    bar = _Progress(total, label)
+    try:
+        if jobs <= 1:
+            for i, task in enumerate(tasks):
+                done[i] = _one(task)
+                bar.step()
+        else:
+            import concurrent.futures as cf
+            import multiprocessing
+
+            # spawned, not forked: a fork of a process whose compiled core runs threads is not
+            # safe; each worker imports dmpkit afresh
+            ctx = multiprocessing.get_context("spawn")
+            with cf.ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
+                futures = {pool.submit(_one, task): i for i, task in enumerate(tasks)}
+                for fut in cf.as_completed(futures):
+                    done[futures[fut]] = fut.result()
+                    bar.step()
+    finally:
+        bar.close()
     verdicts: dict[str, list[str]] = {c.id: [] for c in cl.CLAIMS}
     metrics: dict[str, dict[str, dict[str, list[Any]]]] = {
         name: {f: {k: [] for k in DISTRIBUTION_KEYS} for f in FORMULATIONS} for name in sc.SCENARIOS
     }
-    bar = _Progress(total, label)
-    try:
-        for seed in seeds:
-            rows, results = run_demo(_demos(seed, knobs), clik)
-            for r in rows:
-                verdicts[r.id].append(r.verdict)
-            for name, by_f in results.items():
-                for f, o in by_f.items():
-                    for k in DISTRIBUTION_KEYS:
-                        metrics[name][f][k].append(o.metrics.get(k))
-            bar.step()
-    finally:
-        bar.close()
+    for v, mt in done:
+        for cid, verdict in v.items():
+            verdicts[cid].append(verdict)
+        for name, by_f in mt.items():
+            for f, by_k in by_f.items():
+                for k, x in by_k.items():
+                    metrics[name][f][k].append(x)
     return verdicts, metrics
 
 
@@ -193,7 +222,9 @@ def _sensitivity_size(n: int) -> int:
     return max(10, int(math.ceil(SENSITIVITY_SHARE * n)))
 
 
-def run_study(n: int, seed: int = 0, clik: bool = True, sensitivity: bool = True) -> StudyResult:
+def run_study(
+    n: int, seed: int = 0, clik: bool = True, sensitivity: bool = True, jobs: int = 1
+) -> StudyResult:
     """The study over ``n`` generated demonstrations per scenario.
 
     Parameters
@@ -206,6 +237,9 @@ def run_study(n: int, seed: int = 0, clik: bool = True, sensitivity: bool = True
         Run the robot check on every execution.
     sensitivity : bool, default True
         Also run :data:`CURVATURE_FACTORS` with ``max(10, SENSITIVITY_SHARE * n)`` demos each.
+    jobs : int, default 1
+        Worker processes; the result is the same for any number (each seed is computed alone
+        and the results are put in seed order).
 
     Returns
     -------
@@ -215,13 +249,13 @@ def run_study(n: int, seed: int = 0, clik: bool = True, sensitivity: bool = True
     """
     t0 = time.perf_counter()
     base = Knobs()
-    verdicts, metrics = _collect(range(seed, seed + n), base, "study", clik, n)
+    verdicts, metrics = _collect(range(seed, seed + n), base, "study", clik, n, jobs)
     sens: dict[float, dict[str, float]] = {}
     if sensitivity:
         m = _sensitivity_size(n)
         for factor in CURVATURE_FACTORS:
             knobs = dataclasses.replace(base, curvature=base.curvature * factor)
-            v, _ = _collect(range(seed, seed + m), knobs, f"curvature x{factor:g}", clik, m)
+            v, _ = _collect(range(seed, seed + m), knobs, f"curvature x{factor:g}", clik, m, jobs)
             sens[factor] = {cid: sum(x == cl.SHOWN for x in xs) / len(xs) for cid, xs in v.items()}
     return StudyResult(n, seed, verdicts, metrics, sens, time.perf_counter() - t0)
 
