@@ -89,3 +89,13 @@ def test_the_claim_figures_are_written(tmp_path, study):
     for p in paths:
         assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and p.stat().st_size < 400_000
     assert np.isfinite(study.seconds)
+
+
+@pytest.mark.parametrize(("flag", "value"), [("--mc", "-1"), ("--jobs", "-2")])
+def test_negative_study_options_are_one_line_errors(tmp_path, capsys, flag, value):
+    args = ["reproduce", "--out", str(tmp_path), "--no-figures", flag, value]
+    if flag == "--jobs":
+        args += ["--mc", "1"]
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"error: {flag}: ") and err.count("\n") == 1

@@ -3,8 +3,11 @@
 ``python -m dmpkit reproduce --out DIR`` reproduces the paper's three scenarios (free-space
 motion, the letter "R" moved from a table to a wall, pouring): it trains the ``original``,
 ``bio`` and ``global`` formulations on each demonstration, executes them to the new start and
-goal (open loop, and through CLIK on the KUKA LWR 4+ model), and writes ``DIR/metrics.json``,
-``DIR/table.txt`` (also printed) and PNG figures.
+goal (open loop, and through CLIK on the KUKA LWR 4+ model from 10 start configurations),
+measures every claim of the paper it can (``dmpkit.study.claims``), and writes
+``DIR/metrics.json``, ``DIR/table.txt`` (also printed), ``DIR/claims.md`` and PNG figures.
+``--mc N [--seed S] [--jobs J]`` repeats it on ``N`` generated demonstrations per scenario and
+adds the study to the claim table, ``DIR/study.md`` and ``metrics.json``.
 
 ``python -m dmpkit demo`` trains the three formulations on the free-space demonstration and
 prints how each keeps the demonstrated shape, with fit and rollout times.
@@ -226,6 +229,10 @@ def reproduce(args: argparse.Namespace) -> int:
     from . import plotting
 
     out = _usable_folder(args.out)
+    if args.mc < 0:
+        raise DMPError(f"--mc: {args.mc} demonstrations; give N >= 1 (or leave it out)")
+    if args.jobs < 0:
+        raise DMPError(f"--jobs: {args.jobs} worker processes; give 1 or more (0: one per core)")
     t_start = time.perf_counter()
     results: dict[str, dict[str, sc.Outcome]] = {}
     runs = []
@@ -317,7 +324,8 @@ def main(argv: list[str] | None = None) -> int:
         "reproduce",
         help="the paper's three scenarios: metrics.json, a table and figures",
         description="Train, execute and measure the three formulations on the paper's "
-        "scenarios; write DIR/metrics.json, DIR/table.txt and PNG figures.",
+        "scenarios, and every claim of the paper; write DIR/metrics.json, DIR/table.txt, "
+        "DIR/claims.md and PNG figures (with --mc N, also DIR/study.md).",
     )
     r.add_argument("--out", required=True, metavar="DIR", help="output directory")
     r.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
