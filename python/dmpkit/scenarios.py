@@ -556,11 +556,7 @@ def robot_feasibility(s: Scenario, execution: CartesianTrajectory) -> dict[str, 
         feasible_starts=rep.feasible,
         joint_limit_starts=sum(p.joint_limit_violations > 0 for p in per),
         velocity_limit_starts=sum(p.velocity_limit_violations > 0 for p in per),
-        early_velocity_starts=sum(
-            p.first_speed_violation_time is not None
-            and p.first_speed_violation_time <= EARLY_FRACTION * float(execution.t[-1])
-            for p in per
-        ),
+        early_velocity_starts=rep.speed_violation_starts(EARLY_FRACTION * float(execution.t[-1])),
         peak_joint_speed_ratio=rep.median_peak_speed_ratio,
         max_tracking_error=float(np.median([p.max_pos_error for p in per])),
         feasible=rep.feasible > 0,

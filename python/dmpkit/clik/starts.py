@@ -471,6 +471,24 @@ class FeasibilityReport:
     median_peak_speed_ratio: float | None
     clip_speed: bool = False
 
+    def speed_violation_starts(self, until: float) -> int:
+        """Starts whose first joint-speed violation begins at or before ``until``.
+
+        Parameters
+        ----------
+        until : float
+            Time (s) from the start of the execution.
+
+        Returns
+        -------
+        int
+            How many of the :attr:`per_start` runs exceed a speed limit by then.
+        """
+        return sum(
+            p.first_speed_violation_time is not None and p.first_speed_violation_time <= until
+            for p in self.per_start
+        )
+
     @property
     def label(self) -> str:
         """``"unreachable start"``, or ``"feasible from f/m"`` (``m`` starts found).

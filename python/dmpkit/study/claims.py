@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from .._task_metrics import EARLY_FRACTION
+from ..metrics import stroke_gap
 from ..scenarios import SCENARIOS, Demonstration, Outcome, load_demo
 from . import evidence as ev
 
@@ -232,8 +233,6 @@ def collect(
         if name in ("free", "pouring")
     }
     r = results["planar_r"]
-    from ..metrics import stroke_gap
-
     e.extra["stroke"] = {
         f: stroke_gap(demos["planar_r"].pos, o.execution.pos) for f, o in r.items() if o.encodable
     }

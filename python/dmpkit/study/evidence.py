@@ -17,8 +17,8 @@ from typing import Any
 import numpy as np
 
 from .. import metrics as m
-from ..dmp import CartesianDMP, OrientationDMP, PositionDMP
-from ..quaternion import quat_mul, quat_normalize
+from ..dmp import OrientationDMP, PositionDMP
+from ..quaternion import quat_normalize, quat_to_rotation
 from ..scenarios import DEMO_RATE_HZ, Demonstration, Scenario
 
 __all__ = [
@@ -76,12 +76,6 @@ class PourGeometry:
     axis: np.ndarray
 
 
-def _rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
-    p = np.concatenate([[0.0], v])
-    conj = q * np.array([1.0, -1.0, -1.0, -1.0])
-    return quat_mul(quat_mul(q, p), conj)[1:]
-
-
 def pour_geometry(s: Scenario) -> PourGeometry:
     """The pouring task's glass and bottle, from the scenario's tool axis and goal pose.
 
@@ -98,7 +92,7 @@ def pour_geometry(s: Scenario) -> PourGeometry:
     """
     axis = np.eye(3)[s.tool_axis]
     mouth = BOTTLE_MOUTH * axis
-    cup = s.goal + _rotate(quat_normalize(s.q_goal), mouth)
+    cup = s.goal + quat_to_rotation(s.q_goal) @ mouth
     return PourGeometry(cup=cup, mouth_offset=mouth, axis=axis)
 
 
@@ -251,16 +245,7 @@ def frame_independence(s: Scenario, demo: Demonstration, seed: int = 0) -> dict[
         execution of the turned task.
     """
     rng = np.random.default_rng(seed)
-    a = rng.normal(size=4)
-    q = a / np.linalg.norm(a)
-    w, x, y, z = q
-    r = np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
+    r = quat_to_rotation(rng.normal(size=4))  # a random rotation (normalised there)
     dt = 1.0 / DEMO_RATE_HZ
     out = {}
     for f in ("original", "bio", "global"):
@@ -402,37 +387,15 @@ def bio_eq6_on_robot(s: Scenario, eq6: dict[str, Any]) -> dict[str, dict[str, An
             continue
         robot = KukaLWR4(base=base, tool=s.tool)
         rep = feasibility(robot, traj, configurations=starts)
-        early = m.EARLY_FRACTION * float(traj.t[-1])
         out[label] = {
             "label": rep.label,
             "starts": rep.starts,
             "median_peak_speed_ratio": rep.median_peak_speed_ratio,
-            "early_velocity_starts": sum(
-                p.first_speed_violation_time is not None and p.first_speed_violation_time <= early
-                for p in rep.per_start
+            "early_velocity_starts": rep.speed_violation_starts(
+                m.EARLY_FRACTION * float(traj.t[-1])
             ),
         }
     return out
-
-
-def cartesian_model(s: Scenario, demo: Demonstration, formulation: str) -> CartesianDMP:
-    """The scenario's Cartesian model of ``formulation`` fitted on ``demo``.
-
-    Parameters
-    ----------
-    s : Scenario
-        The scenario whose gains and kernel count the model is built with.
-    demo : Demonstration
-        The demonstration the model is trained on (positions and orientations).
-    formulation : {"original", "bio", "global"}
-        The formulation of both the position and the orientation DMP.
-
-    Returns
-    -------
-    CartesianDMP
-        The fitted model, ready to roll out.
-    """
-    return CartesianDMP(**_kw(s, formulation)).fit(demo.t, demo.pos, demo.quat)
 
 
 #: Gains ``alpha_z`` of the bio gain sweep (``beta_z = alpha_z / 4``, critically damped).

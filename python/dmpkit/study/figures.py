@@ -13,6 +13,7 @@ import numpy as np
 
 from .. import metrics as m
 from ..plotting import COLORS, _pyplot
+from ..quaternion import quat_conj, quat_mul
 from ..scenarios import SCENARIOS, Demonstration, Outcome
 from . import evidence as ev
 
@@ -108,7 +109,8 @@ def pour_figure(outcomes: dict[str, Outcome], path: Path) -> Path:
         ax.plot(ex.t, tilt, color=COLORS[f], label=f)
         if f == "global":
             ax.fill_between(ex.t, 0, 180, where=carried, color="0.9", label="carried")
-        mouth = ex.pos + _rotate_rows(ex.quat, g.mouth_offset)
+        pure = np.concatenate([[0.0], g.mouth_offset])
+        mouth = ex.pos + quat_mul(quat_mul(ex.quat, pure), quat_conj(ex.quat))[:, 1:]
         ax3.plot(*mouth.T, color=COLORS[f], label=f)
     for a in m.SPILL_ANGLES_DEG:
         ax.axhline(a, color="k", lw=0.8, ls=":")
@@ -129,19 +131,6 @@ def pour_figure(outcomes: dict[str, Outcome], path: Path) -> Path:
     fig.savefig(path, dpi=_DPI)
     plt.close(fig)
     return path
-
-
-def _rotate_rows(quat: np.ndarray, v: np.ndarray) -> np.ndarray:
-    w, x, y, z = quat.T
-    r = np.stack(
-        [
-            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
-            np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
-            np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
-        ],
-        1,
-    )
-    return r @ v
 
 
 def r_figure(demo: Demonstration, outcomes: dict[str, Outcome], path: Path) -> Path:
