@@ -216,10 +216,12 @@ def _orientation_cases() -> Iterator[tuple[str, Callable[[], Arrays]]]:
         yield f"orientation/{form}/runner", runner
 
 
+CARTESIAN_FIELDS = "t pos vel acc quat omega omega_dot error phase"
+
+
 def _cartesian_cases() -> Iterator[tuple[str, Callable[[], Arrays]]]:
     for form in dmpkit.FORMULATIONS:
         cdmp = dmpkit.CartesianDMP(formulation=form, **PARAMS).fit(T, Y, Q)
-        names = "t pos vel acc quat omega omega_dot error phase"
 
         def roll(d=cdmp):
             tr = d.rollout(
@@ -231,13 +233,13 @@ def _cartesian_cases() -> Iterator[tuple[str, Callable[[], Arrays]]]:
                 integrator="rk4",
                 rotation=(dmpkit.Workbench((0, 0, 1)), "free"),
             )
-            return _fields(tr, names)
+            return _fields(tr, CARTESIAN_FIELDS)
 
         def obst(d=cdmp):
             tr = d.rollout(
                 NEW_START, NEW_GOAL, Q_START, Q_GOAL, 0.002, obstacles=[[-0.2, 0.35, 0.1]]
             )
-            return _fields(tr, names)
+            return _fields(tr, CARTESIAN_FIELDS)
 
         def batch(d=cdmp):
             rng = np.random.default_rng(11)
@@ -245,7 +247,7 @@ def _cartesian_cases() -> Iterator[tuple[str, Callable[[], Arrays]]]:
             tr = d.rollout_batch(
                 NEW_START + rng.normal(0, 0.05, (3, 3)), NEW_GOAL, Q_START, Q_GOAL, 0.004, weights=w
             )
-            return _fields(tr, names)
+            return _fields(tr, CARTESIAN_FIELDS)
 
         def runner(d=cdmp):
             run = d.start(NEW_START, NEW_GOAL, Q_START, Q_GOAL, phase_stop=50.0, goal_filter=6.0)
