@@ -22,7 +22,12 @@ fn benches(c: &mut Criterion) {
     let (start, goal) = ([-0.1, 0.0, 0.05], [0.4, 0.05, 0.7]);
     let (qs, qg) = ([0.74, 0.51, -0.42, 0.13], [0.72, -0.39, 0.48, -0.31]);
     let opts = ExecOptions {
+        dt: DT,
         rotation: RotationSpec::Workbench {
+            normal: Vector3::z(),
+        },
+        // the Cartesian benches turn the orientation part with the same R_g mode
+        orientation_rotation: RotationSpec::Workbench {
             normal: Vector3::z(),
         },
         ..ExecOptions::default()
@@ -40,7 +45,10 @@ fn benches(c: &mut Criterion) {
         vec![0.0, -0.3, 0.3, 1.0, -0.2, 0.5, 0.1],
         vec![1.0, 0.2, -0.6, 1.5, 0.5, -0.1, 1.4],
     );
-    let free = ExecOptions::default();
+    let free = ExecOptions {
+        dt: DT,
+        ..ExecOptions::default()
+    };
 
     c.bench_function("train/position_lwr", |b| {
         b.iter(|| {
@@ -94,34 +102,23 @@ fn benches(c: &mut Criterion) {
     slow.finish();
 
     c.bench_function("rollout/position_euler_3850", |b| {
-        b.iter(|| {
-            pos.rollout(black_box(&start), &goal, DT, None, &opts)
-                .unwrap()
-        })
+        b.iter(|| pos.rollout(black_box(&start), &goal, &opts).unwrap())
     });
     let rk4 = ExecOptions {
         integrator: Integrator::Rk4,
         ..opts.clone()
     };
     c.bench_function("rollout/position_rk4_3850", |b| {
-        b.iter(|| {
-            pos.rollout(black_box(&start), &goal, DT, None, &rk4)
-                .unwrap()
-        })
+        b.iter(|| pos.rollout(black_box(&start), &goal, &rk4).unwrap())
     });
-    let orot = opts.rotation.clone();
     c.bench_function("rollout/cartesian_euler_3850", |b| {
         b.iter(|| {
-            cart.rollout(black_box(&start), &goal, qs, qg, DT, None, &opts, &orot)
+            cart.rollout(black_box(&start), &goal, qs, qg, &opts)
                 .unwrap()
         })
     });
     c.bench_function("rollout/joints7_euler_3850", |b| {
-        b.iter(|| {
-            joints
-                .rollout(black_box(&js), &jg, DT, None, &free)
-                .unwrap()
-        })
+        b.iter(|| joints.rollout(black_box(&js), &jg, &free).unwrap())
     });
 
     // Steps averaged over a whole execution (3850 steps from the start, so the phase and the
@@ -136,7 +133,7 @@ fn benches(c: &mut Criterion) {
             r
         })
     });
-    let crun = cart.start(&start, &goal, qs, qg, &opts, &orot).unwrap();
+    let crun = cart.start(&start, &goal, qs, qg, &opts).unwrap();
     c.bench_function("step/cartesian_x3850", |b| {
         b.iter(|| {
             let mut r = crun.clone();
@@ -167,7 +164,7 @@ fn benches(c: &mut Criterion) {
     group.sample_size(10);
     group.bench_function("position_256_goals", |b| {
         b.iter(|| {
-            pos.rollout_batch(black_box(&starts), &goals, DT, None, &opts)
+            pos.rollout_batch(black_box(&starts), &goals, &opts)
                 .unwrap()
         })
     });
@@ -183,7 +180,7 @@ fn benches(c: &mut Criterion) {
     let (same_s, same_g) = (start.repeat(256), goal.repeat(256));
     group.bench_function("position_256_weight_sets", |b| {
         b.iter(|| {
-            pos.rollout_batch_weights(black_box(&same_s), &same_g, &weights, DT, None, &opts)
+            pos.rollout_batch_weights(black_box(&same_s), &same_g, &weights, &opts)
                 .unwrap()
         })
     });

@@ -10,7 +10,7 @@ use std::hint::black_box;
 
 use common::{config, demo, DT, SAMPLES};
 use criterion::{criterion_group, criterion_main, Criterion};
-use dmpkit_core::{ExecOptions, PositionDmp, RotationSpec, Trained, U3};
+use dmpkit_core::{ExecOptions, FittedSystem, PositionDmp, RotationSpec, U3};
 use nalgebra::Vector3;
 
 /// Round-off between the hand-written loop and the core (same formulas; the core's summation
@@ -36,7 +36,7 @@ struct Plain {
 }
 
 impl Plain {
-    fn new(sys: &Trained<U3>, m: [[f64; 3]; 3], y0: [f64; 3], g: [f64; 3]) -> Self {
+    fn new(sys: &FittedSystem<U3>, m: [[f64; 3]; 3], y0: [f64; 3], g: [f64; 3]) -> Self {
         let tau = sys.tau_demo;
         Plain {
             centers: sys.basis.centers.clone(),
@@ -142,6 +142,7 @@ fn limits(c: &mut Criterion) {
     pos.fit(&t, &y, None, None, None).unwrap();
     let (start, goal) = ([-0.1, 0.0, 0.05], [0.4, 0.05, 0.7]);
     let opts = ExecOptions {
+        dt: DT,
         rotation: RotationSpec::Workbench {
             normal: Vector3::z(),
         },
@@ -165,7 +166,7 @@ fn limits(c: &mut Criterion) {
     let steps = SAMPLES - 1;
 
     // the loop computes what the core computes
-    let core = pos.rollout(&start, &goal, DT, None, &opts).unwrap();
+    let core = pos.rollout(&start, &goal, &opts).unwrap();
     let hand = plain.rollout(steps);
     for (a, b) in [
         (&core.pos, &hand[0]),
@@ -185,10 +186,7 @@ fn limits(c: &mut Criterion) {
 
     let mut g = c.benchmark_group("limit");
     g.bench_function("rollout_core", |b| {
-        b.iter(|| {
-            pos.rollout(black_box(&start), &goal, DT, None, &opts)
-                .unwrap()
-        })
+        b.iter(|| pos.rollout(black_box(&start), &goal, &opts).unwrap())
     });
     g.bench_function("rollout_handwritten", |b| {
         b.iter(|| black_box(&plain).rollout(steps))
@@ -219,7 +217,7 @@ fn limits(c: &mut Criterion) {
     g.sample_size(10);
     g.bench_function("batch_256_core", |b| {
         b.iter(|| {
-            pos.rollout_batch(black_box(&starts), &goals, DT, None, &opts)
+            pos.rollout_batch(black_box(&starts), &goals, &opts)
                 .unwrap()
         })
     });

@@ -28,6 +28,12 @@ extensions = [
     "sphinx.ext.autosummary",
     "sphinx.ext.intersphinx",
     "sphinx.ext.viewcode",
+    # formulas: MathJax 3 from the site itself, never a CDN (the build and its readers may be
+    # offline). sphinx-mathjax-offline sets mathjax_path to its bundled copy
+    # (_static/mathjax/tex-chtml.js) and copies MathJax into the site when the build ends;
+    # scripts/check_docs.py fails on any external script or stylesheet and on unrendered TeX
+    "sphinx.ext.mathjax",
+    "sphinx-mathjax-offline",
     "numpydoc",
     "myst_parser",
     "sphinx_gallery.gen_gallery",
@@ -35,7 +41,14 @@ extensions = [
 
 source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
 root_doc = "index"
-exclude_patterns = ["_build", "auto_examples/*.ipynb", "auto_examples/*.py", "**.zip"]
+exclude_patterns = [
+    "_build",
+    "auto_examples/*.ipynb",
+    "auto_examples/*.py",
+    "**.zip",
+    "sg_execution_times.rst",  # left by an older build (see write_computation_times below)
+    "auto_examples/sg_execution_times.rst",
+]
 myst_enable_extensions = ["dollarmath", "colon_fence", "deflist"]
 myst_heading_anchors = 3
 # sphinx-gallery's configuration holds functions (the scraper), which Sphinx cannot pickle
@@ -72,6 +85,8 @@ sphinx_gallery_conf = {
     "within_subsection_order": "FileNameSortKey",
     "plot_gallery": "True",
     "capture_repr": (),
+    # the execution-times pages load jQuery, DataTables and Bootstrap from CDNs: not written
+    "write_computation_times": False,
 }
 os.environ.setdefault("DMPKIT_GALLERY_OUT", str(OUT_ROOT))
 
@@ -79,3 +94,6 @@ html_theme = "furo"
 html_title = f"dmpkit {release}"
 html_show_sourcelink = False
 html_theme_options = {"navigation_with_keys": True}
+html_static_path = ["_static"]
+# tables wrap inside the content column instead of hiding columns behind a sideways scroll
+html_css_files = ["dmpkit.css"]

@@ -229,7 +229,9 @@ def main() -> None:
     if plotting.available():
         out_dir = args.out if args.out is not None else Path(tempfile.mkdtemp(prefix="dmpkit_"))
         out_dir.mkdir(parents=True, exist_ok=True)
-        print(f"\nfigure: {save_figure(robot, t, q, replays, out_dir)}")
+        path = save_figure(robot, t, q, replays, out_dir)
+        # relative to --out, so that the output does not depend on where it was written
+        print(f"\nfigure: {path.relative_to(out_dir) if args.out is not None else path}")
     else:
         print(f"\nno figure: matplotlib is not installed ({plotting.INSTALL_HINT})")
 

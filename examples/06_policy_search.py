@@ -133,7 +133,7 @@ def search(dmp: dmpkit.DMP, updates: int) -> dict:
 
 
 def save_figure(demo: np.ndarray, before: np.ndarray, after: np.ndarray, history, out: Path):
-    plt = plotting._pyplot()
+    plt = plotting.pyplot()
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 4))
     ax1.semilogy(np.arange(1, len(history) + 1), history, color="k")
     ax1.set_xlabel("update")
@@ -196,7 +196,8 @@ def main() -> None:
         out_dir = args.out if args.out is not None else Path(tempfile.mkdtemp(prefix="dmpkit_"))
         out_dir.mkdir(parents=True, exist_ok=True)
         path = save_figure(y, before.pos, after.pos, res["history"], out_dir)
-        print(f"figure: {path}")
+        # relative to --out, so that the output does not depend on where it was written
+        print(f"figure: {path.relative_to(out_dir) if args.out is not None else path}")
     else:
         print(f"no figure: matplotlib is not installed ({plotting.INSTALL_HINT})")
 

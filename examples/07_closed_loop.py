@@ -125,7 +125,7 @@ def speed_limited(cart, y, q):
 
 
 def figures(out_dir: Path, y, obs, goal, held, speed) -> list[Path]:
-    plt = plotting._pyplot()
+    plt = plotting.pyplot()
     paths = []
     fig = plt.figure(figsize=(6, 5))
     ax = fig.add_subplot(projection="3d")
@@ -221,7 +221,8 @@ def main() -> None:
         out_dir = args.out if args.out is not None else Path(tempfile.mkdtemp(prefix="dmpkit_"))
         out_dir.mkdir(parents=True, exist_ok=True)
         for path in figures(out_dir, y, obs, goal, held, speed):
-            print(f"figure: {path}")
+            # relative to --out, so that the output does not depend on where it was written
+            print(f"figure: {path.relative_to(out_dir) if args.out is not None else path}")
     else:
         print(f"no figures: matplotlib is not installed ({plotting.INSTALL_HINT})")
 

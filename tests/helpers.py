@@ -124,3 +124,39 @@ def C(b: str, **kw):
     import dmpkit
 
     return dmpkit.CartesianDMP(backend=b, **{"n_kernels": N_KERNELS, **kw})
+
+
+def params(
+    n_kernels, alpha_z, beta_z, alpha_x, formulation, train="lwr", ridge=0.0, kernel_width=1.0
+) -> dict:
+    """The parameter mapping an engine is made from (a ``dmpkit.options.ModelParams``), from the
+    values the engines used to take one by one."""
+    return {
+        "n_kernels": n_kernels,
+        "alpha_z": alpha_z,
+        "beta_z": beta_z,
+        "alpha_x": alpha_x,
+        "formulation": formulation,
+        "train": train,
+        "ridge": ridge,
+        "kernel_width": kernel_width,
+    }
+
+
+def opts(**kw):
+    """``dmpkit.options.ExecOptions(**kw)``: the validated options an engine method takes whole."""
+    from dmpkit.options import ExecOptions
+
+    return ExecOptions(**kw)
+
+
+def raw_opts(**kw):
+    """An ``ExecOptions`` carrying ``kw`` unvalidated: bad values reach the engine itself (as they
+    did when the engines took them one by one), so that the engine's own checks are tested rather
+    than ``ExecOptions``' validation."""
+    from dmpkit.options import ExecOptions
+
+    o = ExecOptions()
+    for name, value in kw.items():
+        object.__setattr__(o, name, value)
+    return o

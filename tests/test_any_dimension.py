@@ -586,7 +586,9 @@ def test_y_must_have_shape_t_by_d(backend):
         m.fit(t, y[:-1])
     with pytest.raises(dmpkit.DMPError, match=r"y_dot: expected shape \(T, 2\)"):
         m.fit(t, y, y_dot=np.zeros((len(t), 3)))
-    assert not m.fitted and m.n_dims is None
+    assert not m.fitted
+    with pytest.raises(dmpkit.DMPError, match="not fitted"):
+        _ = m.n_dims
     m.fit(t, y)
     with pytest.raises(ValueError):  # DMPError is a ValueError
         m.fit(t, y[:, 0])
@@ -688,7 +690,9 @@ def test_runner_buffers_and_goals_must_have_the_fitted_length(backend):
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_an_unfitted_dmp_has_no_dimension_and_refuses_to_run(backend):
     m = dmpkit.DMP(backend=backend, **PARAMS)
-    assert m.n_dims is None and not m.fitted
+    assert not m.fitted
+    with pytest.raises(dmpkit.DMPError, match="not fitted"):
+        _ = m.n_dims
     calls = {
         "rollout": lambda: m.rollout([0.0], [1.0]),
         "rollout_batch": lambda: m.rollout_batch([[0.0]], [[1.0]]),
@@ -762,7 +766,9 @@ def test_an_unfitted_dmp_round_trips(tmp_path, backend):
     expected = _rollouts(dmpkit.DMP(backend=backend, **m.params).fit(t, y))
     for how, back in _copies(m, tmp_path).items():
         assert type(back) is dmpkit.DMP and back.backend == backend, how
-        assert back.params == m.params and not back.fitted and back.n_dims is None, how
+        assert back.params == m.params and not back.fitted, how
+        with pytest.raises(dmpkit.DMPError, match="not fitted"):
+            _ = back.n_dims
         back.fit(t, y)  # a loaded unfitted model can learn any dimension
         assert back.n_dims == 4, how
         np.testing.assert_array_equal(_rollouts(back), expected, err_msg=how)

@@ -30,6 +30,7 @@ def evidence():
     return cl.collect(results)
 
 
+@pytest.mark.slow
 def test_every_claim_gets_a_verdict_from_the_fixed_vocabulary(evidence):
     rows = cl.evaluate(evidence)
     assert [r.id for r in rows] == [c.id for c in cl.CLAIMS]

@@ -127,6 +127,7 @@ def test_gains_and_damping_are_used(robot, q0, ctraj, result):
     assert open_loop.pos_error[-1] > 10 * result.pos_error[-1]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("backend", ["rust", "numpy"])
 def test_runner_stepped_inside_the_loop_equals_the_rollout(robot, q0, ctraj, backend):
     dmp = dmpkit.CartesianDMP(n_kernels=40, backend=backend).fit(T, Y, Q)

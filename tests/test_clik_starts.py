@@ -104,6 +104,7 @@ def test_every_component_also_reaches_the_pose(robot, home_pose):
     assert d[np.triu_indices(len(qs), 1)].min() > MIN_PAIRWISE
 
 
+@pytest.mark.slow
 def test_start_configurations_are_deterministic_per_seed(robot, home_pose, starts):
     assert np.array_equal(sr.start_configurations(robot, *home_pose, K, seed=0), starts)
     a = sr.start_configurations(robot, *home_pose, 4, seed=3, all_components=True)
@@ -116,6 +117,7 @@ def test_a_short_request_gives_that_many(robot, home_pose):
     assert qs.shape == (1, 7)
 
 
+@pytest.mark.slow
 def test_an_unreachable_pose_gives_no_start(robot):
     far = np.array([2.0, 0.0, 0.3])  # 2 m from the base: beyond the 1.18 m the arm reaches
     quat = np.array([0.0, 1.0, 0.0, 0.0])

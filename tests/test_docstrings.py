@@ -94,7 +94,7 @@ API = public_api()
 
 def test_the_public_api_is_found():
     assert len(API) > 100
-    assert "dmpkit.dmp.DMP.rollout" in API and "dmpkit.clik.loop.track" in API
+    assert "dmpkit.dmp.point.DMP.rollout" in API and "dmpkit.clik.loop.track" in API
 
 
 @pytest.mark.parametrize("name", API)

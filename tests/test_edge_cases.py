@@ -396,6 +396,7 @@ def test_million_step_rollout_settles():
     assert np.max(np.linalg.norm(tr.pos[N_STEPS // 2 :] - G, axis=1)) <= SETTLE_RTOL * size
 
 
+@pytest.mark.slow
 def test_million_step_orientation_and_cartesian_runners_settle():
     runs = [ori().start(Q0, QG), fitted("cartesian", "rust").start(Y0, G, Q0, QG)]
     for run in runs:

@@ -25,8 +25,10 @@ from helpers import (
     T,
     Y,
     fitted,
+    params,
     qexp,
     qmul,
+    raw_opts,
 )
 
 import dmpkit
@@ -856,75 +858,79 @@ def test_runner_wrong_buffer_types_raise_dmperror(backend):
 
 # -- the compiled engines, called directly ----------------------------------------------------
 FREE = ("free", None, None, None)
-_ARGS = (20, 80.0, 20.0, 4.61, "global", "lwr", 0.0, 1.0)
+_PARAMS = params(20, 80.0, 20.0, 4.61, "global", "lwr", 0.0, 1.0)
 
 
 def _pe():
-    e = _core.PositionEngine(*_ARGS)
+    e = _core.PositionEngine(_PARAMS)
     e.fit(T, Y)
     return e
 
 
 def _oe():
-    e = _core.OrientationEngine(*_ARGS)
+    e = _core.OrientationEngine(_PARAMS)
     e.fit(T, Q)
     return e
 
 
 def _ce():
-    e = _core.CartesianEngine(*_ARGS)
+    e = _core.CartesianEngine(_PARAMS)
     e.fit(T, Y, Q)
     return e
 
 
-def _args(**kw):
-    names = ("n_kernels", "alpha_z", "beta_z", "alpha_x", "formulation", "train", "ridge", "kw")
-    d = dict(zip(names, _ARGS))
-    d.update(kw)
-    return tuple(d.values())
+def _params(**kw):
+    """``_PARAMS`` with some values replaced."""
+    return {**_PARAMS, **kw}
 
 
 def _roll(e, rot=FREE, dt=0.01, tau=None, dur=None, integ="euler", iv="zero", s=Y0, g=G):
-    return e.rollout(np.asarray(s, float), np.asarray(g, float), dt, tau, dur, rot, integ, iv)
+    o = raw_opts(dt=dt, tau=tau, duration=dur, rotation=rot, integrator=integ, initial_velocity=iv)
+    return e.rollout(np.asarray(s, float), np.asarray(g, float), o)
 
 
 def _oroll(e, rot=FREE, dt=0.01, integ="euler", iv="zero", br="demo", s=Q0, g=QG):
-    return e.rollout(np.asarray(s, float), np.asarray(g, float), dt, None, None, rot, integ, iv, br)
+    o = raw_opts(dt=dt, rotation=rot, integrator=integ, initial_velocity=iv, branch=br)
+    return e.rollout(np.asarray(s, float), np.asarray(g, float), o)
 
 
 RAW_DMPERROR = [
-    ("n_kernels-negative", r"n_kernels", lambda: _core.PositionEngine(*_args(n_kernels=-3))),
-    ("n_kernels-1", r"n_kernels", lambda: _core.OrientationEngine(*_args(n_kernels=1))),
-    ("n_kernels-huge", r"n_kernels", lambda: _core.CartesianEngine(*_args(n_kernels=10**7))),
-    ("alpha_z-negative", r"alpha_z", lambda: _core.PositionEngine(*_args(alpha_z=-80.0))),
-    ("beta_z-nan", r"beta_z", lambda: _core.PositionEngine(*_args(beta_z=NAN))),
-    ("alpha_x-zero", r"alpha_x", lambda: _core.PositionEngine(*_args(alpha_x=0.0))),
-    ("ridge-negative", r"ridge", lambda: _core.PositionEngine(*_args(ridge=-1.0))),
-    ("kernel_width-zero", r"kernel_width", lambda: _core.PositionEngine(*_args(kw=0.0))),
-    ("formulation", r"formulation", lambda: _core.PositionEngine(*_args(formulation="glob"))),
-    ("train", r"train", lambda: _core.OrientationEngine(*_args(train="x"))),
-    ("fit-2-samples", r"at least 3", lambda: _core.PositionEngine(*_ARGS).fit(T[:2], Y[:2])),
-    ("fit-length", r"^y: expected 301", lambda: _core.PositionEngine(*_ARGS).fit(T, Y[:-1])),
-    ("fit-y-(T,2)", r"^y: expected shape", lambda: _core.PositionEngine(*_ARGS).fit(T, Y[:, :2])),
-    ("fit-t-nan", r"^t:", lambda: _core.PositionEngine(*_ARGS).fit(with_value(T, 3, NAN), Y)),
-    ("fit-t-decreasing", r"increasing", lambda: _core.PositionEngine(*_ARGS).fit(T[::-1], Y)),
-    ("fit-y-inf", r"^y:", lambda: _core.PositionEngine(*_ARGS).fit(T, with_value(Y, 2, INF))),
-    ("fit-tau_demo", r"tau_demo", lambda: _core.PositionEngine(*_ARGS).fit(T, Y, None, None, -1.0)),
+    ("n_kernels-negative", r"n_kernels", lambda: _core.PositionEngine(_params(n_kernels=-3))),
+    ("n_kernels-1", r"n_kernels", lambda: _core.OrientationEngine(_params(n_kernels=1))),
+    ("n_kernels-huge", r"n_kernels", lambda: _core.CartesianEngine(_params(n_kernels=10**7))),
+    ("alpha_z-negative", r"alpha_z", lambda: _core.PositionEngine(_params(alpha_z=-80.0))),
+    ("beta_z-nan", r"beta_z", lambda: _core.PositionEngine(_params(beta_z=NAN))),
+    ("alpha_x-zero", r"alpha_x", lambda: _core.PositionEngine(_params(alpha_x=0.0))),
+    ("ridge-negative", r"ridge", lambda: _core.PositionEngine(_params(ridge=-1.0))),
+    ("kernel_width-zero", r"kernel_width", lambda: _core.PositionEngine(_params(kernel_width=0.0))),
+    ("formulation", r"formulation", lambda: _core.PositionEngine(_params(formulation="glob"))),
+    ("train", r"train", lambda: _core.OrientationEngine(_params(train="x"))),
+    ("fit-2-samples", r"at least 3", lambda: _core.PositionEngine(_PARAMS).fit(T[:2], Y[:2])),
+    ("fit-length", r"^y: expected 301", lambda: _core.PositionEngine(_PARAMS).fit(T, Y[:-1])),
+    ("fit-y-(T,2)", r"^y: expected shape", lambda: _core.PositionEngine(_PARAMS).fit(T, Y[:, :2])),
+    ("fit-t-nan", r"^t:", lambda: _core.PositionEngine(_PARAMS).fit(with_value(T, 3, NAN), Y)),
+    ("fit-t-decreasing", r"increasing", lambda: _core.PositionEngine(_PARAMS).fit(T[::-1], Y)),
+    ("fit-y-inf", r"^y:", lambda: _core.PositionEngine(_PARAMS).fit(T, with_value(Y, 2, INF))),
+    (
+        "fit-tau_demo",
+        r"tau_demo",
+        lambda: _core.PositionEngine(_PARAMS).fit(T, Y, None, None, -1.0),
+    ),
     (
         "fit-y_dot-length",
         r"^y_dot",
-        lambda: _core.PositionEngine(*_ARGS).fit(T, Y, np.zeros((5, 3))),
+        lambda: _core.PositionEngine(_PARAMS).fit(T, Y, np.zeros((5, 3))),
     ),
-    ("ofit-zero-q", r"norm", lambda: _core.OrientationEngine(*_ARGS).fit(T, with_value(Q, 4, 0))),
+    ("ofit-zero-q", r"norm", lambda: _core.OrientationEngine(_PARAMS).fit(T, with_value(Q, 4, 0))),
     (
         "ofit-nan-q",
         r"finite",
-        lambda: _core.OrientationEngine(*_ARGS).fit(T, with_value(Q, 4, NAN)),
+        lambda: _core.OrientationEngine(_PARAMS).fit(T, with_value(Q, 4, NAN)),
     ),
-    ("ofit-q-(T,3)", r"^q:", lambda: _core.OrientationEngine(*_ARGS).fit(T, Q[:, :3].copy())),
-    ("cfit-q-length", r"^q:", lambda: _core.CartesianEngine(*_ARGS).fit(T, Y, Q[:-3].copy())),
-    ("not-fitted", r"not fitted", lambda: _roll(_core.PositionEngine(*_ARGS))),
-    ("not-fitted-weights", r"not fitted", lambda: _core.OrientationEngine(*_ARGS).weights),
+    ("ofit-q-(T,3)", r"^q:", lambda: _core.OrientationEngine(_PARAMS).fit(T, Q[:, :3].copy())),
+    ("cfit-q-length", r"^q:", lambda: _core.CartesianEngine(_PARAMS).fit(T, Y, Q[:-3].copy())),
+    ("not-fitted", r"not fitted", lambda: _roll(_core.PositionEngine(_PARAMS))),
+    ("not-fitted-weights", r"not fitted", lambda: _core.OrientationEngine(_PARAMS).weights),
     ("start-(2,)", r"^start: expected shape", lambda: _roll(_pe(), s=[0.0, 0.0])),
     ("start-nan", r"^start:.*finite", lambda: _roll(_pe(), s=[NAN, 0, 0])),
     ("goal-inf", r"^goal:.*finite", lambda: _roll(_pe(), g=[INF, 0, 0])),
@@ -969,44 +975,38 @@ RAW_DMPERROR = [
     (
         "batch-mismatch",
         r"goals",
-        lambda: _pe().rollout_batch(
-            np.zeros((2, 3)), np.ones((3, 3)), 0.01, None, None, FREE, "euler", "zero"
-        ),
+        lambda: _pe().rollout_batch(np.zeros((2, 3)), np.ones((3, 3)), raw_opts(dt=0.01)),
     ),
     (
         "batch-nan",
         r"finite",
-        lambda: _pe().rollout_batch(
-            np.full((2, 3), NAN), np.ones((2, 3)), 0.01, None, None, FREE, "euler", "zero"
-        ),
+        lambda: _pe().rollout_batch(np.full((2, 3), NAN), np.ones((2, 3)), raw_opts(dt=0.01)),
     ),
     (
         "batch-(B,2)",
         r"^starts",
-        lambda: _pe().rollout_batch(
-            np.zeros((2, 2)), np.ones((2, 2)), 0.01, None, None, FREE, "euler", "zero"
-        ),
+        lambda: _pe().rollout_batch(np.zeros((2, 2)), np.ones((2, 2)), raw_opts(dt=0.01)),
     ),
-    ("start-iv", r"initial_velocity", lambda: _pe().start(Y0, G, None, FREE, "euler", "x")),
+    ("start-iv", r"initial_velocity", lambda: _pe().start(Y0, G, raw_opts(initial_velocity="x"))),
     (
         "start-nan",
         r"finite",
-        lambda: _pe().start(with_value(Y0, 0, NAN), G, None, FREE, "euler", "zero"),
+        lambda: _pe().start(with_value(Y0, 0, NAN), G, raw_opts()),
     ),
     (
         "runner-step-negative",
         r"^dt",
-        lambda: _pe().start(Y0, G, None, FREE, "euler", "zero").step(-1),
+        lambda: _pe().start(Y0, G, raw_opts()).step(-1),
     ),
     (
         "runner-step_into-size",
         r"^out",
-        lambda: _pe().start(Y0, G, None, FREE, "euler", "zero").step_into(0.01, np.zeros(3)),
+        lambda: _pe().start(Y0, G, raw_opts()).step_into(0.01, np.zeros(3)),
     ),
     (
         "runner-set_goal-inf",
         r"^goal",
-        lambda: _pe().start(Y0, G, None, FREE, "euler", "zero").set_goal(np.array([INF, 0, 0])),
+        lambda: _pe().start(Y0, G, raw_opts()).set_goal(np.array([INF, 0, 0])),
     ),
     ("ori-branch", r"branch", lambda: _oroll(_oe(), br="longest")),
     ("ori-q_start-(3,)", r"^q_start", lambda: _oroll(_oe(), s=Q0[:3])),
@@ -1016,30 +1016,24 @@ RAW_DMPERROR = [
     (
         "ori-batch-zero",
         r"norm",
-        lambda: _oe().rollout_batch(
-            np.zeros((2, 4)), np.tile(QG, (2, 1)), 0.01, None, None, FREE, "euler", "zero", "demo"
-        ),
+        lambda: _oe().rollout_batch(np.zeros((2, 4)), np.tile(QG, (2, 1)), raw_opts(dt=0.01)),
     ),
     (
         "ori-runner-set_goal-zero",
         r"^q_goal",
-        lambda: _oe().start(Q0, QG, None, FREE, "euler", "zero", "demo").set_goal(np.zeros(4)),
+        lambda: _oe().start(Q0, QG, raw_opts()).set_goal(np.zeros(4)),
     ),
     (
         "cart-rotation-kind",
         r"^rotation",
         lambda: _ce().rollout(
-            Y0, G, Q0, QG, 0.01, None, None, FREE, ("x", None, None, None), "euler", "zero", "demo"
+            Y0, G, Q0, QG, raw_opts(dt=0.01, orientation_rotation=("x", None, None, None))
         ),
     ),
     (
         "cart-runner-step_into-size",
         r"^out",
-        lambda: (
-            _ce()
-            .start(Y0, G, Q0, QG, None, FREE, FREE, "euler", "zero", "demo")
-            .step_into(0.01, np.zeros(11))
-        ),
+        lambda: _ce().start(Y0, G, Q0, QG, raw_opts()).step_into(0.01, np.zeros(11)),
     ),
     (
         "scaling_rotation-kind",
@@ -1058,17 +1052,17 @@ RAW_DMPERROR = [
 # Wrong Python types: pyo3's argument extraction raises TypeError (ValueError for a tuple of the
 # wrong length, OverflowError for an int that does not fit i64). Acceptable for the raw engine.
 RAW_TYPE = [
-    ("n_kernels-str", lambda: _core.PositionEngine(*_args(n_kernels="a"))),
-    ("n_kernels-2**70", lambda: _core.PositionEngine(*_args(n_kernels=2**70))),
-    ("formulation-int", lambda: _core.PositionEngine(*_args(formulation=1))),
-    ("fit-list", lambda: _core.PositionEngine(*_ARGS).fit(list(T), Y)),
-    ("fit-1d-y", lambda: _core.PositionEngine(*_ARGS).fit(T, T)),
-    ("fit-int-y", lambda: _core.PositionEngine(*_ARGS).fit(T, Y.astype(np.int64))),
+    ("n_kernels-str", lambda: _core.PositionEngine(_params(n_kernels="a"))),
+    ("n_kernels-2**70", lambda: _core.PositionEngine(_params(n_kernels=2**70))),
+    ("formulation-int", lambda: _core.PositionEngine(_params(formulation=1))),
+    ("fit-list", lambda: _core.PositionEngine(_PARAMS).fit(list(T), Y)),
+    ("fit-1d-y", lambda: _core.PositionEngine(_PARAMS).fit(T, T)),
+    ("fit-int-y", lambda: _core.PositionEngine(_PARAMS).fit(T, Y.astype(np.int64))),
     ("rotation-3-tuple", lambda: _roll(_pe(), ("free", None, None))),
     ("rotation-str", lambda: _roll(_pe(), "free")),
     ("rotation-vector-list", lambda: _roll(_pe(), ("workbench", [0.0, 0, 1], None, None))),
     ("dt-str", lambda: _roll(_pe(), dt="0.1")),
-    ("start-list-of-str", lambda: _pe().start(["a"], G, None, FREE, "euler", "zero")),
+    ("start-list-of-str", lambda: _pe().start(["a"], G, raw_opts())),
 ]
 
 
@@ -1114,5 +1108,5 @@ def test_raw_scaling_rotation_refuses_non_finite_directions(n_d, n, plane):
 
 def test_raw_engine_errors_are_the_python_class():
     with pytest.raises(dmpkit.DMPError) as info:
-        _core.PositionEngine(*_args(formulation="nope"))
+        _core.PositionEngine(_params(formulation="nope"))
     assert type(info.value) is dmpkit.DMPError

@@ -15,6 +15,7 @@ def test_examples_exist() -> None:
     assert len(EXAMPLES) >= 3
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("path", EXAMPLES, ids=lambda p: p.name)
 def test_example_runs(path: Path, tmp_path: Path) -> None:
     # examples that write figures take --out; give them the test's own temporary folder

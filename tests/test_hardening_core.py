@@ -16,7 +16,7 @@ import warnings
 
 import numpy as np
 import pytest
-from helpers import BACKENDS, Q0, QG, Y0, G, Q, T, Y, fitted
+from helpers import BACKENDS, Q0, QG, Y0, G, Q, T, Y, fitted, params
 
 import dmpkit
 from dmpkit import _core
@@ -205,6 +205,7 @@ INTERRUPT_CASES = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", sorted(INTERRUPT_CASES))
 def test_ctrl_c_stops_a_long_call(case):
     body = f"""
@@ -239,6 +240,7 @@ def test_ctrl_c_stops_a_long_call(case):
     assert total < 2.0
 
 
+@pytest.mark.slow
 def test_interrupted_fit_leaves_the_model_unchanged():
     out = assert_ok(
         run_child(
@@ -312,7 +314,7 @@ def test_gains_whose_products_overflow_are_refused():
         with pytest.raises(dmpkit.DMPError):
             dmpkit.PositionDMP(alpha_z=1e200, beta_z=1e200, backend=backend).fit(T, Y)
     with pytest.raises(dmpkit.DMPError, match="alpha_z"):
-        _core.PositionEngine(20, 1e200, 1e200, 4.61, "global", "lwr", 0.0, 1.0)
+        _core.PositionEngine(params(20, 1e200, 1e200, 4.61, "global", "lwr", 0.0, 1.0))
 
 
 def test_huge_floats_are_printed_with_an_exponent():
@@ -446,7 +448,7 @@ def test_core_refuses_near_duplicate_time_stamps():
     t = np.arange(501) * 0.002
     t[200] = t[199] + 1e-9
     y = np.stack([t, -t, t**2], axis=1)
-    eng = _core.PositionEngine(20, 80.0, 20.0, 4.61, "global", "lwr", 0.0, 1.0)
+    eng = _core.PositionEngine(params(20, 80.0, 20.0, 4.61, "global", "lwr", 0.0, 1.0))
     with pytest.raises(dmpkit.DMPError, match=r"t\[200\] - t\[199\].*median") as e:
         eng.fit(t, y)
     assert "drop sample 200" in str(e.value)
@@ -458,7 +460,7 @@ def test_orientation_parts_share_time_stamps_rule():
     t = T.copy()
     t[5] = t[4] + (t[5] - t[4]) * 1e-6
     with pytest.raises(dmpkit.DMPError, match="median"):
-        _core.OrientationEngine(20, 80.0, 20.0, 4.61, "global", "lwr", 0.0, 1.0).fit(t, Q)
+        _core.OrientationEngine(params(20, 80.0, 20.0, 4.61, "global", "lwr", 0.0, 1.0)).fit(t, Q)
 
 
 def test_signal_module_unaffected_after_long_calls():

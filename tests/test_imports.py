@@ -94,6 +94,36 @@ def test_import_dmpkit_loads_the_dmp_classes_only():
     assert res.stdout.strip() == ""
 
 
+def test_star_import_gives_classes_and_functions_and_loads_no_layer():
+    code = (
+        "import sys, inspect\n"
+        "from dmpkit import *\n"
+        "import dmpkit\n"
+        "bad = [n for n in dmpkit.__all__ if not (inspect.isclass(getattr(dmpkit, n)) or "
+        "callable(getattr(dmpkit, n)))]\n"
+        f"lazy = [m for m in {LAZY + NEVER!r} if 'dmpkit.' + m in sys.modules]\n"
+        "print(bad, lazy)"
+    )
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert res.stdout.strip() == "[] []", res.stdout
+
+
+#: The paper's reproduction, a layer above the library: the modules of the library never import
+#: it (the study and the reproduction import the library).
+REPRODUCTION = ("dmpkit.study", "dmpkit.scenarios", "dmpkit.__main__", "dmpkit._task_metrics")
+
+
+def test_the_library_never_imports_the_reproduction():
+    mods = modules()
+    known = set(mods) | COMPILED
+    layer = {m for m in mods if m.startswith(REPRODUCTION)}
+    for name, path in mods.items():
+        if name in layer or name == "dmpkit.metrics":  # metrics re-exports the task metrics
+            continue
+        wrong = {m for m in imports_of(name, path, known) if m in layer}
+        assert not wrong, f"{name} imports the reproduction layer: {sorted(wrong)}"
+
+
 def test_lazy_layers_load_on_first_use():
     code = "import dmpkit; dmpkit.clik.track; dmpkit.robots.KukaLWR4; print(sorted(dir(dmpkit)))"
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)

@@ -114,7 +114,7 @@ def test_angular_velocity_of_a_constant_spin_ignores_sign_flips():
     assert np.allclose(metrics.angular_velocity(t, 3.0 * q), w, rtol=0, atol=ROUND_OFF)
 
 
-def test_orientation_error_matches_the_dmp_state():
+def test_orientation_error_curve_matches_the_dmp_state():
     # The rollout integrates e_Q as a state and reports it: recovering it from the output
     # quaternions must agree to round-off.
     t = np.linspace(0.0, 1.0, 301)
@@ -123,12 +123,12 @@ def test_orientation_error_matches_the_dmp_state():
     dmp = dmpkit.OrientationDMP(n_kernels=20, formulation="global").fit(t, q_demo)
     q_start, q_goal = np.array([0.2, 0.9, 0.1, -0.3]), np.array([-0.6, 0.1, 0.7, 0.2])
     tr = dmp.rollout(q_start, q_goal)
-    e = metrics.orientation_error(tr.quat, q_goal)
+    e = metrics.orientation_error_curve(tr.quat, q_goal)
     assert np.max(np.abs(e - tr.error)) <= ROUND_OFF
     e0 = metrics.initial_orientation_error(q_start, q_goal)
     assert np.max(np.abs(e0 - tr.error[0])) <= ROUND_OFF
     # The caller's quaternions need not be unit (the DMP normalises them too).
-    assert np.allclose(metrics.orientation_error(2 * tr.quat, 5 * q_goal), e, atol=ROUND_OFF)
+    assert np.allclose(metrics.orientation_error_curve(2 * tr.quat, 5 * q_goal), e, atol=ROUND_OFF)
 
 
 @pytest.mark.parametrize("long_way", [False, True])
@@ -175,5 +175,5 @@ def test_quaternion_helpers_agree_with_the_reference():
     q = np.array([[0.5, 0.5, 0.5, 0.5]])
     g = np.array([0.0, 1.0, 0.0, 0.0])
     want = quat_mul(g, quat_conj(q[0]))
-    r = metrics.orientation_error(q, g)[0]
+    r = metrics.orientation_error_curve(q, g)[0]
     assert np.allclose(quat_exp(0.5 * r), want if want[0] >= 0 else -want, atol=ROUND_OFF)

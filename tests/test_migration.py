@@ -110,6 +110,7 @@ def angle(q1, q2):
 
 
 # -- movement_primitives -------------------------------------------------------------------
+@pytest.mark.slow
 def test_kernels_and_weights_match(mp_models, bio):
     ft = mp_models[True].forcing_term
     assert np.abs(ft.centers - bio.centers).max() <= KERNELS_REL
@@ -193,6 +194,7 @@ def test_mp_default_is_bio_with_a_coupling_term(mp_models, bio, pair):
     assert largest(y_mp, np.array(path)) < EMULATED_DEFAULT_M
 
 
+@pytest.mark.slow
 def test_cartesian_smooth_scaling_against_bio(mp, demo):
     m = mp.CartesianDMP(execution_time=demo.t[-1], dt=DT, n_weights_per_dim=N, smooth_scaling=True)
     m.imitate(demo.t, np.hstack([demo.pos, demo.quat]))  # the (T, 7) pqs layout

@@ -189,6 +189,7 @@ def test_rust_equals_reference_position(
         assert_close(getattr(a, field), getattr(b, field), field, PARITY_RTOL)
 
 
+@pytest.mark.slow
 @SLOW
 @given(
     seed=seeds,

@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 import pytest
+from helpers import opts, params, raw_opts
 
 from dmpkit._errors import DMPError
 from dmpkit.reference import (
@@ -87,13 +88,13 @@ PHI_LONG = 1.4 * math.pi * _unit([0.4, -0.5, 0.77])  # more than half a turn
 
 
 def fitted_position(formulation, train="lwr"):
-    eng = PositionEngine(N_KERNELS, ALPHA_Z, BETA_Z, ALPHA_X, formulation, train)
+    eng = PositionEngine(params(N_KERNELS, ALPHA_Z, BETA_Z, ALPHA_X, formulation, train))
     eng.fit(T_DEMO, position_demo())
     return eng
 
 
 def fitted_orientation(formulation, phi1=PHI_SHORT, train="lwr"):
-    eng = OrientationEngine(N_KERNELS, ALPHA_Z, BETA_Z, ALPHA_X, formulation, train)
+    eng = OrientationEngine(params(N_KERNELS, ALPHA_Z, BETA_Z, ALPHA_X, formulation, train))
     eng.fit(T_DEMO, orientation_demo(phi1))
     return eng
 
@@ -147,9 +148,15 @@ def test_spec8_position(formulation, integrator, initial_velocity, case):
     y0, g = NEW_STARTS_GOALS[case]
     tau = 1.3 * eng.tau_demo
     rotation = ("workbench", np.array([0.0, 0.0, 1.0]), None, None) if case else None
-    kw = dict(tau=tau, rotation=rotation, integrator=integrator, initial_velocity=initial_velocity)
-    _, r, r_vel, _, _ = eng.rollout(Y0_D, G_D, DT, **kw)
-    t, y, vel, _, _ = eng.rollout(y0, g, DT, **kw)
+    kw = opts(
+        dt=DT,
+        tau=tau,
+        rotation="free" if rotation is None else rotation,
+        integrator=integrator,
+        initial_velocity=initial_velocity,
+    )
+    _, r, r_vel, _, _ = eng.rollout(Y0_D, G_D, kw)
+    t, y, vel, _, _ = eng.rollout(y0, g, kw)
     delta_d = G_D - Y0_D
     if formulation == "global":
         n_d = delta_d / np.linalg.norm(delta_d)
@@ -171,16 +178,17 @@ def test_spec8_position(formulation, integrator, initial_velocity, case):
         _assert_close_rel(vel, expected_vel, IDENTITY_RTOL)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("formulation", FORMULATIONS)
 def test_generalisations_converge_to_the_goal(formulation):
     eng = fitted_position(formulation)
     for y0, g in NEW_STARTS_GOALS:
-        _, y, vel, _, _ = eng.rollout(y0, g, DT, duration=5 * eng.duration_demo)
+        _, y, vel, _, _ = eng.rollout(y0, g, opts(dt=DT, duration=5 * eng.duration_demo))
         assert np.linalg.norm(y[-1] - g) < 1e-3 * np.linalg.norm(g - y0)
         assert np.linalg.norm(vel[-1]) < 1e-2
     oeng = fitted_orientation(formulation)
     for q0, qg in ORI_CASES:
-        _, quat, omega, _, _, e = oeng.rollout(q0, qg, DT, duration=5 * oeng.duration_demo)
+        _, quat, omega, _, _, e = oeng.rollout(q0, qg, opts(dt=DT, duration=5 * oeng.duration_demo))
         assert np.linalg.norm(e[-1]) < 1e-3 * np.linalg.norm(e[0])
         assert abs(abs(quat[-1] @ qg) - 1) < 1e-6 and np.linalg.norm(omega[-1]) < 1e-2
 
@@ -209,9 +217,15 @@ def test_spec8_orientation(formulation, integrator, initial_velocity, case):
     q0, qg = ORI_CASES[case]
     tau = 0.8 * eng.tau_demo
     rotation = ("workbench", np.array([0.0, 0.0, 1.0]), None, None) if case else None
-    kw = dict(tau=tau, rotation=rotation, integrator=integrator, initial_velocity=initial_velocity)
-    _, _, _, _, _, e_r = eng.rollout(eng.demo_start, eng.demo_goal, DT, **kw)
-    t, quat, _, _, _, e = eng.rollout(q0, qg, DT, **kw)
+    kw = opts(
+        dt=DT,
+        tau=tau,
+        rotation="free" if rotation is None else rotation,
+        integrator=integrator,
+        initial_velocity=initial_velocity,
+    )
+    _, _, _, _, _, e_r = eng.rollout(eng.demo_start, eng.demo_goal, kw)
+    t, quat, _, _, _, e = eng.rollout(q0, qg, kw)
     e0d = eng.demo_initial_error
     sigma, e0 = _short_error(qg, q0)
     assert np.allclose(e_r[0], e0d, rtol=0, atol=1e-15)
@@ -242,8 +256,9 @@ def test_spec8_orientation_long_branch():
     assert np.linalg.norm(eng.demo_initial_error) > math.pi
     q0 = Q_BASE
     qg = quat_mul(quat_exp(0.5 * 1.2 * math.pi * _unit([0.1, 0.9, -0.3])), Q_BASE)
-    _, _, _, _, _, e_r = eng.rollout(eng.demo_start, eng.demo_goal, DT, integrator="euler")
-    _, quat, _, _, _, e = eng.rollout(q0, qg, DT, integrator="euler")
+    euler = opts(dt=DT, integrator="euler")
+    _, _, _, _, _, e_r = eng.rollout(eng.demo_start, eng.demo_goal, euler)
+    _, quat, _, _, _, e = eng.rollout(q0, qg, euler)
     assert np.linalg.norm(e[0]) > math.pi  # the demo went the long way, so does the execution
     e0d = eng.demo_initial_error
     m = np.linalg.norm(e[0]) / np.linalg.norm(e0d) * scaling_rotation(_unit(e0d), _unit(e[0]), None)
@@ -259,7 +274,7 @@ def test_spec8_orientation_long_branch():
 def test_position_reproduces_demo(formulation, train, rel):
     eng = fitted_position(formulation, train)
     dt = T_DEMO[1] - T_DEMO[0]
-    t, pos, _, _, _ = eng.rollout(Y0_D, G_D, dt, integrator="rk4", initial_velocity="demo")
+    t, pos, _, _, _ = eng.rollout(Y0_D, G_D, opts(dt=dt, integrator="rk4", initial_velocity="demo"))
     assert len(t) == len(T_DEMO)
     err = np.max(np.linalg.norm(pos - position_demo(), axis=1))
     assert err <= rel * np.linalg.norm(G_D - Y0_D)
@@ -277,13 +292,14 @@ def test_orientation_reproduces_demo(formulation, phi1):
     eng = fitted_orientation(formulation, phi1)
     demo = orientation_demo(phi1)
     dt = T_DEMO[1] - T_DEMO[0]
-    _, quat, omega, _, _, e = eng.rollout(demo[0], demo[-1], dt, initial_velocity="demo")
+    _, quat, omega, _, _, e = eng.rollout(demo[0], demo[-1], opts(dt=dt, initial_velocity="demo"))
     ang = _angle_between(quat, demo)
     ang = np.minimum(ang, 2 * math.pi - ang)  # q and −q are the same rotation
     assert np.max(ang) <= REPRO_ANGLE_LWR
     assert np.allclose(e[0], eng.demo_initial_error, atol=1e-15)
 
 
+@pytest.mark.slow
 def test_long_turn_goes_the_long_way():
     """A demo turning 1.4π reproduces by turning 1.4π, not the 0.6π short way (math.md §7
     branch)."""
@@ -292,13 +308,13 @@ def test_long_turn_goes_the_long_way():
     assert np.linalg.norm(eng.demo_initial_error) > math.pi
     dt = 0.002
     kw = dict(duration=4 * eng.duration_demo, integrator="rk4")
-    _, quat, omega, _, _, e = eng.rollout(demo[0], demo[-1], dt, **kw)
+    _, quat, omega, _, _, e = eng.rollout(demo[0], demo[-1], opts(dt=dt, **kw))
     travelled = np.sum(np.linalg.norm(omega, axis=1)) * dt  # total angle turned
     demo_travel = np.sum(_angle_between(demo[1:], demo[:-1]))  # ≈ 1.42π
     assert np.linalg.norm(e[0]) > math.pi
     assert abs(abs(quat[-1] @ demo[-1]) - 1) < 1e-8
     assert abs(travelled - demo_travel) < 0.05 * demo_travel
-    _, _, omega_s, _, _, e_s = eng.rollout(demo[0], demo[-1], dt, branch="short", **kw)
+    _, _, omega_s, _, _, e_s = eng.rollout(demo[0], demo[-1], opts(dt=dt, branch="short", **kw))
     assert np.linalg.norm(e_s[0]) < math.pi
     assert np.sum(np.linalg.norm(omega_s, axis=1)) * dt < 0.8 * math.pi
 
@@ -308,17 +324,18 @@ def test_bio_initial_acceleration_is_independent_of_start_and_goal():
     tau = eng.tau_demo
     f1 = forcing_term(1.0, eng.weights, eng.centers, eng.widths)
     for y0, g in [(Y0_D, G_D)] + NEW_STARTS_GOALS:
-        _, _, _, acc, _ = eng.rollout(y0, g, DT)
+        _, _, _, acc, _ = eng.rollout(y0, g, opts(dt=DT))
         assert np.allclose(acc[0], ALPHA_Z * BETA_Z * f1 / tau**2, rtol=1e-13, atol=1e-13)
     oeng = fitted_orientation("bio")
     f1 = forcing_term(1.0, oeng.weights, oeng.centers, oeng.widths)
     for q0, qg in [(oeng.demo_start, oeng.demo_goal)] + ORI_CASES:
-        _, _, _, omega_dot, _, e = oeng.rollout(q0, qg, DT)
+        _, _, _, omega_dot, _, e = oeng.rollout(q0, qg, opts(dt=DT))
         # φ̇(0) = 0, so ω̇(0) = J_l(−e₀) φ̈(0) with φ̈(0) = −τż(0)/τ² = −α_zβ_z F(1)/τ².
         phi_ddot = jl_inv(-e[0]) @ omega_dot[0]
         assert np.allclose(phi_ddot, -ALPHA_Z * BETA_Z * f1 / tau**2, rtol=1e-12, atol=1e-12)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("part", ["position", "orientation"])
 def test_euler_and_rk4_converge(part):
     """Halving dt halves Euler's error and divides RK4's by ~16; both reach the same limit."""
@@ -326,14 +343,14 @@ def test_euler_and_rk4_converge(part):
         eng = fitted_position("global")
 
         def run(dt, integrator):
-            out = eng.rollout([0.0, 0.1, 0.0], [0.5, -0.4, 0.3], dt, duration=1.5,
-                              integrator=integrator)  # fmt: skip
+            o = opts(dt=dt, duration=1.5, integrator=integrator)
+            out = eng.rollout([0.0, 0.1, 0.0], [0.5, -0.4, 0.3], o)
             return out[1]
     else:
         eng = fitted_orientation("global")
 
         def run(dt, integrator):
-            out = eng.rollout(*ORI_CASES[0], dt, duration=1.5, integrator=integrator)
+            out = eng.rollout(*ORI_CASES[0], opts(dt=dt, duration=1.5, integrator=integrator))
             return out[5]
 
     dts = [0.01, 0.005, 0.0025, 0.00125]
@@ -360,12 +377,12 @@ def test_euler_and_rk4_converge(part):
 def test_runners_equal_rollouts(integrator):
     y0, g = NEW_STARTS_GOALS[0]
     q0, qg = ORI_CASES[0]
-    eng = CartesianEngine(N_KERNELS, ALPHA_Z, BETA_Z, ALPHA_X, "global")
+    eng = CartesianEngine(params(N_KERNELS, ALPHA_Z, BETA_Z, ALPHA_X, "global"))
     assert eng.fit(T_DEMO, position_demo(), orientation_demo(PHI_SHORT)) == []
-    args = dict(tau=1.1, integrator=integrator, initial_velocity="demo")
-    t, pos, vel, acc, quat, omega, omega_dot, ph, err = eng.rollout(y0, g, q0, qg, DT, **args)
-    p_out = eng.position.rollout(y0, g, DT, **args)
-    o_out = eng.orientation.rollout(q0, qg, DT, **args)
+    args = opts(dt=DT, tau=1.1, integrator=integrator, initial_velocity="demo")
+    t, pos, vel, acc, quat, omega, omega_dot, ph, err = eng.rollout(y0, g, q0, qg, args)
+    p_out = eng.position.rollout(y0, g, args)
+    o_out = eng.orientation.rollout(q0, qg, args)
     for a, b in zip((t, pos, vel, acc, ph), p_out):
         assert np.array_equal(a, b)
     for a, b in zip((quat, omega, omega_dot), o_out[1:4]):
@@ -373,7 +390,7 @@ def test_runners_equal_rollouts(integrator):
     assert np.array_equal(o_out[4], ph)  # one phase
     assert np.array_equal(o_out[5], err)
 
-    runner = eng.start(y0, g, q0, qg, **args)
+    runner = eng.start(y0, g, q0, qg, args)
     buf = np.empty(20)
     first = np.concatenate(
         [runner.pos, runner.vel, runner.acc, runner.quat, runner.omega, runner.omega_dot,
@@ -386,8 +403,8 @@ def test_runners_equal_rollouts(integrator):
         assert np.array_equal(buf, expected[k])
     assert math.isclose(runner.t, t[-1], rel_tol=1e-12)
 
-    p_runner = eng.position.start(y0, g, **args)
-    o_runner = eng.orientation.start(q0, qg, **args)
+    p_runner = eng.position.start(y0, g, args)
+    o_runner = eng.orientation.start(q0, qg, args)
     pbuf, obuf = np.empty(10), np.empty(11)
     for k in range(1, 20):
         p_runner.step_into(DT, pbuf)
@@ -405,40 +422,41 @@ def test_batch_equals_loop():
     eng = fitted_position("global")
     starts = np.array([s for s, _ in NEW_STARTS_GOALS])
     goals = np.array([g for _, g in NEW_STARTS_GOALS])
-    t, pos, vel, acc, ph = eng.rollout_batch(starts, goals, DT, integrator="euler")
+    t, pos, vel, acc, ph = eng.rollout_batch(starts, goals, opts(dt=DT, integrator="euler"))
     for b in range(2):
-        single = eng.rollout(starts[b], goals[b], DT, integrator="euler")
+        single = eng.rollout(starts[b], goals[b], opts(dt=DT, integrator="euler"))
         assert np.array_equal(pos[b], single[1]) and np.array_equal(acc[b], single[3])
         assert np.array_equal(ph, single[4])
     oeng = fitted_orientation("bio")
     qs = np.array([a for a, _ in ORI_CASES])
     qg = np.array([b for _, b in ORI_CASES])
-    out = oeng.rollout_batch(qs, qg, DT)
+    out = oeng.rollout_batch(qs, qg, opts(dt=DT))
     assert out[1].shape == (2, len(t), 4) and out[5].shape == (2, len(t), 3)
-    assert np.array_equal(out[1][1], oeng.rollout(qs[1], qg[1], DT)[1])
+    assert np.array_equal(out[1][1], oeng.rollout(qs[1], qg[1], opts(dt=DT))[1])
 
 
 @pytest.mark.parametrize("formulation", FORMULATIONS)
 def test_goal_change_at_start_is_a_fresh_start(formulation):
     y0, g = NEW_STARTS_GOALS[0]
     eng = fitted_position(formulation)
-    runner = eng.start(y0, G_D)
+    runner = eng.start(y0, G_D, opts())
     runner.set_goal(g)
-    _, pos, vel, _, _ = eng.rollout(y0, g, DT)
+    _, pos, vel, _, _ = eng.rollout(y0, g, opts(dt=DT))
     for k in range(1, 30):
         runner.step(DT)
         assert np.allclose(runner.pos, pos[k], rtol=0, atol=1e-14)
     oeng = fitted_orientation(formulation)
     q0, qg = ORI_CASES[0]
-    orunner = oeng.start(q0, ORI_CASES[1][1])
+    orunner = oeng.start(q0, ORI_CASES[1][1], opts())
     orunner.set_goal(qg)
-    _, quat, omega, _, _, e = oeng.rollout(q0, qg, DT)
+    _, quat, omega, _, _, e = oeng.rollout(q0, qg, opts(dt=DT))
     assert np.allclose(orunner.error, e[0], atol=1e-15)
     for k in range(1, 30):
         orunner.step(DT)
         assert np.allclose(orunner.quat, quat[k], rtol=0, atol=1e-13)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("formulation", FORMULATIONS)
 @pytest.mark.parametrize("integrator", INTEGRATORS)
 def test_goal_change_keeps_q_and_omega_continuous(formulation, integrator):
@@ -446,7 +464,7 @@ def test_goal_change_keeps_q_and_omega_continuous(formulation, integrator):
     q0, qg = ORI_CASES[0]
     q_new = _unit([-0.1, -0.7, 0.6, -0.3])
     dt = 0.002
-    runner = eng.start(q0, qg, integrator=integrator)
+    runner = eng.start(q0, qg, opts(integrator=integrator))
     quats = []
     for _ in range(300):
         runner.step(dt)
@@ -467,11 +485,11 @@ def test_goal_change_keeps_q_and_omega_continuous(formulation, integrator):
 
 
 def test_position_goal_change_and_atomic_cartesian_refusal():
-    eng = CartesianEngine(N_KERNELS, ALPHA_Z, BETA_Z, ALPHA_X, "global")
+    eng = CartesianEngine(params(N_KERNELS, ALPHA_Z, BETA_Z, ALPHA_X, "global"))
     eng.fit(T_DEMO, position_demo(), orientation_demo(PHI_SHORT))
     y0, g = NEW_STARTS_GOALS[0]
     q0, qg = ORI_CASES[0]
-    runner = eng.start(y0, g, q0, qg)
+    runner = eng.start(y0, g, q0, qg, opts())
     for _ in range(40):
         runner.step(DT)
     state = (runner.pos, runner.vel, runner.acc, runner.quat, runner.omega, runner.error)
@@ -495,11 +513,11 @@ def test_orientation_branch_rule_and_caller_sign():
     q0, qg = ORI_CASES[0]
     for q_goal in (qg, -qg):
         for q_start in (q0, -q0):
-            _, quat, _, _, _, e = eng.rollout(q_start, q_goal, DT)
+            _, quat, _, _, _, e = eng.rollout(q_start, q_goal, opts(dt=DT))
             assert np.allclose(quat[0], q_start, atol=1e-15)  # the caller's sign
             assert np.linalg.norm(e[0]) <= math.pi
-            _, quat_l, _, _, _, e_l = eng.rollout(q_start, q_goal, DT, branch="long")
+            _, quat_l, _, _, _, e_l = eng.rollout(q_start, q_goal, opts(dt=DT, branch="long"))
             assert np.linalg.norm(e_l[0]) >= math.pi
             assert np.allclose(quat_l[0], q_start, atol=1e-15)
     with pytest.raises(DMPError, match="branch"):
-        eng.rollout(q0, qg, DT, branch="demo2")
+        eng.rollout(q0, qg, raw_opts(dt=DT, branch="demo2"))

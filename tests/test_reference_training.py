@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from helpers import opts, params, raw_opts
 
 from dmpkit._constants import ORIGINAL_WARN_REL
 from dmpkit._errors import DMPError
@@ -116,25 +117,25 @@ def test_constructor_validation(kwargs, name):
     args = dict(PARAMS, formulation="global", train="lwr", ridge=0.0, kernel_width=1.0)
     args.update(kwargs)
     with pytest.raises(DMPError, match=name):
-        PositionEngine(**args)
+        PositionEngine(args)
     with pytest.raises(DMPError, match=name):
-        OrientationEngine(**args)
+        OrientationEngine(args)
 
 
 def _engine(formulation, train="lwr"):
-    return PositionEngine(**PARAMS, formulation=formulation, train=train)
+    return PositionEngine(params(**PARAMS, formulation=formulation, train=train))
 
 
 def test_use_before_fit():
     eng = _engine("global")
     assert not eng.fitted
     with pytest.raises(DMPError, match=r"call fit\(t, y\) first"):
-        eng.rollout(Y0, G, 0.01)
+        eng.rollout(Y0, G, opts(dt=0.01))
     with pytest.raises(DMPError, match=r"call fit\(t, y\) first"):
         _ = eng.weights
-    oeng = OrientationEngine(**PARAMS, formulation="global")
+    oeng = OrientationEngine(params(**PARAMS, formulation="global"))
     with pytest.raises(DMPError, match=r"call fit\(t, q\) first"):
-        oeng.start([1.0, 0, 0, 0], [1.0, 0, 0, 0])
+        oeng.start([1.0, 0, 0, 0], [1.0, 0, 0, 0], opts())
 
 
 def test_fit_input_validation():
@@ -155,7 +156,7 @@ def test_fit_input_validation():
     q = np.tile([1.0, 0.0, 0.0, 0.0], (len(T), 1))
     q[3] = 1e-7
     with pytest.raises(DMPError, match="norm"):
-        OrientationEngine(**PARAMS, formulation="bio").fit(T, q)
+        OrientationEngine(params(**PARAMS, formulation="bio")).fit(T, q)
 
 
 def test_fit_stores_demo_quantities():
@@ -208,13 +209,13 @@ def test_global_execution_refuses_goal_at_start():
     eng = _engine("global")
     eng.fit(T, _demo(T, Y0, G))
     with pytest.raises(DMPError, match="goal == start"):
-        eng.rollout(Y0, Y0, 0.01)
+        eng.rollout(Y0, Y0, opts(dt=0.01))
     # original with one coordinate of g − y0 equal to zero is allowed (that forcing is zero).
     eng = _engine("original")
     eng.fit(T, _demo(T, Y0, G))
     g = G.copy()
     g[0] = Y0[0]
-    _, pos, _, _, _ = eng.rollout(Y0, g, 0.01)
+    _, pos, _, _, _ = eng.rollout(Y0, g, opts(dt=0.01))
     assert np.all(np.isfinite(pos))
 
 
@@ -229,27 +230,27 @@ def test_orientation_refusals():
     # A rotation about e_x only: e_Q,0,d has zero y and z coordinates.
     q = _orientation_demo(np.zeros(3), np.array([1.0, 0.0, 0.0]))
     with pytest.raises(DMPError, match="coordinate y"):
-        OrientationEngine(**PARAMS, formulation="original").fit(T, q)
-    OrientationEngine(**PARAMS, formulation="global").fit(T, q)
+        OrientationEngine(params(**PARAMS, formulation="original")).fit(T, q)
+    OrientationEngine(params(**PARAMS, formulation="global")).fit(T, q)
     # No net rotation: global cannot encode it.
     s = T / T[-1]
     q_loop = np.array([quat_exp(0.5 * 0.4 * math.sin(2 * math.pi * v) * np.array([0, 1.0, 0]))
                        for v in s])  # fmt: skip
     q_loop[-1] = q_loop[0]
     with pytest.raises(DMPError, match="orientation"):
-        OrientationEngine(**PARAMS, formulation="global").fit(T, q_loop)
-    eng = OrientationEngine(**PARAMS, formulation="global")
+        OrientationEngine(params(**PARAMS, formulation="global")).fit(T, q_loop)
+    eng = OrientationEngine(params(**PARAMS, formulation="global"))
     q = _orientation_demo(np.zeros(3), np.array([0.5, -0.3, 0.8]))
     eng.fit(T, q)
     with pytest.raises(DMPError, match="q_goal == q_start"):
-        eng.rollout(q[0], q[0], 0.01)
+        eng.rollout(q[0], q[0], opts(dt=0.01))
 
 
 def test_orientation_fit_normalises_and_makes_sign_continuous():
     q = _orientation_demo(np.zeros(3), np.array([0.5, -0.3, 0.8]))
     scrambled = q * np.where(np.arange(len(q)) % 3 == 1, -2.0, 0.5)[:, None]
-    a = OrientationEngine(**PARAMS, formulation="bio")
-    b = OrientationEngine(**PARAMS, formulation="bio")
+    a = OrientationEngine(params(**PARAMS, formulation="bio"))
+    b = OrientationEngine(params(**PARAMS, formulation="bio"))
     a.fit(T, q)
     b.fit(T, scrambled)
     assert np.allclose(a.weights, b.weights, rtol=0, atol=1e-9)
@@ -262,14 +263,15 @@ def test_time_grid_rounding():
     eng = _engine("bio")
     eng.fit(T, _demo(T, Y0, G))
     # dt = 0.25 s is stable for RK4 only at these gains
-    assert len(eng.rollout(Y0, G, 0.25, duration=2.625, integrator="rk4")[0]) == 12  # K = 11
-    assert len(eng.rollout(Y0, G, 0.25, duration=2.5, integrator="rk4")[0]) == 11
-    t, *_ = eng.rollout(Y0, G, 0.1, tau=2.4)  # K = round(1.2·2.4/(1.2·0.1)) = 24
+    rk4 = opts(dt=0.25, duration=2.625, integrator="rk4")
+    assert len(eng.rollout(Y0, G, rk4)[0]) == 12  # K = 11
+    assert len(eng.rollout(Y0, G, opts(dt=0.25, duration=2.5, integrator="rk4"))[0]) == 11
+    t, *_ = eng.rollout(Y0, G, opts(dt=0.1, tau=2.4))  # K = round(1.2·2.4/(1.2·0.1)) = 24
     assert len(t) == 25 and np.array_equal(t, np.arange(25) * 0.1)
     for bad in [dict(dt=0.0), dict(dt=-1.0), dict(dt=0.1, tau=0.0), dict(dt=0.1, duration=-1.0)]:
         with pytest.raises(DMPError):
-            eng.rollout(Y0, G, **bad)
+            eng.rollout(Y0, G, raw_opts(**bad))
     with pytest.raises(DMPError, match="integrator"):
-        eng.rollout(Y0, G, 0.1, integrator="leapfrog")
+        eng.rollout(Y0, G, raw_opts(dt=0.1, integrator="leapfrog"))
     with pytest.raises(DMPError, match="initial_velocity"):
-        eng.rollout(Y0, G, 0.1, initial_velocity="fast")
+        eng.rollout(Y0, G, raw_opts(dt=0.1, initial_velocity="fast"))

@@ -142,8 +142,8 @@ def test_global_keeps_the_demonstrated_shape(outcomes, name):
     assert mt["shape_distortion"] == pytest.approx(mt["reproduction_distortion"], rel=IDENTITY_TOL)
     if not sc.SCENARIOS[name].orientation_fixed:
         demo = sc.load_demo(name)
-        e_demo = metrics.orientation_error(demo.quat, demo.quat[-1])
-        e_rep = metrics.orientation_error(o.reproduction.quat, demo.quat[-1])
+        e_demo = metrics.orientation_error_curve(demo.quat, demo.quat[-1])
+        e_rep = metrics.orientation_error_curve(o.reproduction.quat, demo.quat[-1])
         assert mt["orientation_distortion"] == pytest.approx(
             metrics.shape_distortion(e_demo, e_rep), rel=1e-6
         )
@@ -265,6 +265,7 @@ def _clik_available() -> bool:
     return importlib.util.find_spec("dmpkit.clik") is not None
 
 
+@pytest.mark.slow
 def test_reproduce_end_to_end(tmp_path, capsys):
     assert main(["reproduce", "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
@@ -308,6 +309,7 @@ def test_reproduce_end_to_end(tmp_path, capsys):
         assert "figures skipped" in out and "dmpkit[plot]" in out
 
 
+@pytest.mark.slow
 def test_reproduce_without_matplotlib_or_clik(tmp_path, capsys, monkeypatch):
     # without matplotlib the figures are skipped with the install hint; --no-clik leaves the
     # robot columns null

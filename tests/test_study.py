@@ -21,6 +21,7 @@ def study():
     return mc.run_study(2, seed=5, sensitivity=False)
 
 
+@pytest.mark.slow
 def test_the_study_is_deterministic_per_seed(study):
     again = mc.run_study(2, seed=5, sensitivity=False)
     assert again.verdicts == study.verdicts
@@ -31,6 +32,7 @@ def test_the_study_is_deterministic_per_seed(study):
     assert set(other.verdicts) == {c.id for c in cl.CLAIMS}
 
 
+@pytest.mark.slow
 def test_worker_processes_give_the_same_study(study):
     parallel = mc.run_study(2, seed=5, sensitivity=False, jobs=2)
     assert parallel.verdicts == study.verdicts
@@ -57,6 +59,7 @@ def test_distribution_and_percentile_on_known_values():
     assert mc.distribution([None]) is None
 
 
+@pytest.mark.slow
 def test_reproduce_mc_writes_the_study(tmp_path, monkeypatch):
     # one sensitivity run of one demo (the real minimum, 10, takes ~15 s)
     monkeypatch.setattr(mc, "CURVATURE_FACTORS", (2.0,))
@@ -73,6 +76,7 @@ def test_reproduce_mc_writes_the_study(tmp_path, monkeypatch):
     assert (tmp_path / "study.md").read_text().startswith("Study over 1 generated")
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not plotting.available(), reason="matplotlib not installed")
 def test_the_claim_figures_are_written(tmp_path, study):
     from dmpkit.study.figures import save_study_figures

@@ -24,6 +24,7 @@ def mypy(path: Path) -> subprocess.CompletedProcess[str]:
     )
 
 
+@pytest.mark.slow
 def test_a_correct_user_script_passes_mypy_strict():
     res = mypy(HERE / "typing" / "user_script.py")
     assert res.returncode == 0, res.stdout + res.stderr
@@ -52,3 +53,24 @@ def test_mypy_catches_typos_and_wrong_options(tmp_path):
     assert res.returncode != 0
     lines = {int(line.split(":")[1]) for line in res.stdout.splitlines() if ": error:" in line}
     assert {7, 9, 10, 12} <= lines, res.stdout
+
+
+def test_public_model_signatures_name_their_types():
+    """The model classes' public methods and properties are typed without ``Any`` (inputs are
+    ``ArrayLike``, outputs ``NDArray[np.float64]``), so an editor can check a user's call."""
+    import inspect
+
+    import dmpkit
+
+    loose = []
+    for cls in (dmpkit.DMP, dmpkit.PositionDMP, dmpkit.OrientationDMP, dmpkit.CartesianDMP):
+        for name, member in inspect.getmembers(cls):
+            if name.startswith("_") and name != "__init__":
+                continue
+            fn = member.fget if isinstance(member, property) else member
+            if not callable(fn) or not hasattr(fn, "__annotations__"):
+                continue
+            for arg, annotation in fn.__annotations__.items():
+                if "Any" in str(annotation):
+                    loose.append(f"{cls.__name__}.{name}({arg}: {annotation})")
+    assert not loose, loose

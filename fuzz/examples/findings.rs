@@ -316,8 +316,11 @@ fn main() {
         .unwrap();
         let mut d = OrientationDmp::new(cfg);
         d.fit(&t, &q, None).unwrap();
-        let o = dmpkit_core::ExecOptions::default();
-        match d.rollout([1e200, 0.0, 0.0, 0.0], q[20], 0.01, None, &o) {
+        let o = dmpkit_core::ExecOptions {
+            dt: 0.01,
+            ..Default::default()
+        };
+        match d.rollout([1e200, 0.0, 0.0, 0.0], q[20], &o) {
             Err(e) => format!("Err: {e}"),
             Ok(tr) => {
                 // math.md §7: Q(0) = Q0 exactly, in the caller's sign: here the identity
@@ -394,11 +397,12 @@ fn main() {
         let mut d = OrientationDmp::new(cfg);
         d.fit(&t, &q, None).unwrap();
         let o = dmpkit_core::ExecOptions {
+            dt: 0.001,
             branch: dmpkit_core::Branch::Long,
             ..Default::default()
         };
         let id = [1.0, 0.0, 0.0, 0.0];
-        match d.rollout(id, id, 0.001, None, &o) {
+        match d.rollout(id, id, &o) {
             Err(e) => format!("Err: {e}"),
             Ok(tr) if tr.quat[..4] == id => "Ok: Q(0) = Q0".into(),
             Ok(tr) => format!("DIFFERS: Q(0) = {:?} for Q0 = {id:?}", &tr.quat[..4]),
@@ -431,10 +435,11 @@ fn main() {
         let mut d = PositionDmp::new(cfg);
         d.fit(&t, &dmpkit_fuzz::flat(&y), None, None, None).unwrap();
         let o = dmpkit_core::ExecOptions {
+            dt: 1.0,
             integrator: dmpkit_core::Integrator::Rk4,
             ..Default::default()
         };
-        match d.rollout(&[0.0; 3], &[1.0, 0.5, 0.1], 1.0, None, &o) {
+        match d.rollout(&[0.0; 3], &[1.0, 0.5, 0.1], &o) {
             Err(e) => format!("Err: {e}"),
             Ok(tr) if tr.acc.iter().all(|v| v.is_finite()) => "Ok: finite".into(),
             Ok(tr) => format!("DIFFERS: non-finite output, acc = {:?}", tr.acc),

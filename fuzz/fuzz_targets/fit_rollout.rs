@@ -7,7 +7,7 @@
 #![no_main]
 
 use arbitrary::Unstructured;
-use dmpkit_core::{from_json, to_json, Formulation, Model, PositionDmp};
+use dmpkit_core::{from_json, to_json, ExecOptions, Formulation, Model, PositionDmp};
 use dmpkit_fuzz::{
     expect_finite, flat, pick_dt, rotation, rotation_cond, stat, strict, tr, Cond, ConfigIn, Gen,
     OptsIn,
@@ -48,7 +48,14 @@ fn run(g: &mut Gen) {
     let Ok(cfg) = ci.build() else { return };
     let mut dmp = PositionDmp::new(cfg);
     assert!(dmp
-        .rollout(&[0.0; 3], &[1.0, 0.0, 0.0], 0.01, None, &Default::default())
+        .rollout(
+            &[0.0; 3],
+            &[1.0, 0.0, 0.0],
+            &ExecOptions {
+                dt: 0.01,
+                ..ExecOptions::default()
+            }
+        )
         .is_err());
     let (yf, ydf, yddf) = (
         flat(&y),
@@ -119,9 +126,9 @@ fn run(g: &mut Gen) {
         };
         let oi = OptsIn::gen(g);
         let rot = rotation(g, Some((delta_d, goal - start)));
-        let opts = oi.exec(rot.clone());
         let (tau, dur) = oi.grid(s.tau_demo, s.duration_demo);
         let Some(dt) = pick_dt(g, dur) else { continue };
+        let opts = oi.exec(rot.clone(), dt);
 
         let mut c = base;
         c.bounded(start.as_slice(), 1e4)
@@ -130,7 +137,7 @@ fn run(g: &mut Gen) {
         rotation_cond(&mut c, &rot);
 
         tr!("rollout: start = {start:?}, goal = {goal:?}, dt = {dt:e}, duration = {:?}, opts = {opts:?}", oi.duration);
-        let traj = dmp.rollout(start.as_slice(), goal.as_slice(), dt, oi.duration, &opts);
+        let traj = dmp.rollout(start.as_slice(), goal.as_slice(), &opts);
         if let Ok(tr) = &traj {
             stat(if c.0 {
                 "rollout ok, well-conditioned"
@@ -170,7 +177,7 @@ fn run(g: &mut Gen) {
             // A reloaded model reproduces the rollout.
             if let Some(d) = &loaded {
                 let back = d
-                    .rollout(start.as_slice(), goal.as_slice(), dt, oi.duration, &opts)
+                    .rollout(start.as_slice(), goal.as_slice(), &opts)
                     .expect("reloaded model refused a rollout");
                 assert!(
                     same(&back.pos, &tr.pos) && same(&back.vel, &tr.vel),
@@ -188,7 +195,7 @@ fn run(g: &mut Gen) {
         let goals: Vec<_> = (0..nb)
             .map(|i| if i == 0 { goal } else { g.vec3() })
             .collect();
-        if let Ok(bt) = dmp.rollout_batch(&flat(&starts), &flat(&goals), dt, oi.duration, &opts) {
+        if let Ok(bt) = dmp.rollout_batch(&flat(&starts), &flat(&goals), &opts) {
             let k1 = bt.t.len();
             assert_eq!(bt.pos.len(), 3 * k1 * b);
             let mut cb = c;

@@ -9,8 +9,8 @@
 use std::borrow::Cow;
 
 use dmpkit_core::{
-    from_json, to_json, CartesianDmp, Dim, Dmp, DynDmp, ExecOptions, Formulation, Integrator,
-    Model, OrientationDmp, RotationSpec, Trained,
+    from_json, to_json, CartesianDmp, Dim, Dmp, DynDmp, ExecOptions, FittedSystem, Formulation,
+    Integrator, Model, OrientationDmp,
 };
 use dmpkit_fuzz::{expect_finite, stat, Cond};
 use libfuzzer_sys::fuzz_target;
@@ -46,7 +46,7 @@ fuzz_target!(|data: &[u8]| {
 
 /// Conditions under which a loaded model's outputs must be finite by default: moderate gains,
 /// kernels near the phase range, bounded weights and demo values.
-fn model_cond<D: Dim>(cfg: &dmpkit_core::DmpConfig, sys: &Trained<D>) -> Cond
+fn model_cond<D: Dim>(cfg: &dmpkit_core::DmpConfig, sys: &FittedSystem<D>) -> Cond
 where
     DefaultAllocator: Allocator<D> + Allocator<D, D> + Allocator<D, Dyn>,
 {
@@ -79,6 +79,14 @@ fn opts(integrator: Integrator) -> ExecOptions {
     ExecOptions {
         integrator,
         ..ExecOptions::default()
+    }
+}
+
+/// [`opts`] for a rollout at step `dt`.
+fn opts_dt(integrator: Integrator, dt: f64) -> ExecOptions {
+    ExecOptions {
+        dt,
+        ..opts(integrator)
     }
 }
 
@@ -124,7 +132,7 @@ where
         c.require((&fit.goal - &fit.start).norm() >= 1e-3);
     }
     let dt = pick_dt(cfg, fit.sys.tau_demo, fit.sys.duration_demo, &mut c);
-    let o = opts(integrator);
+    let o = opts_dt(integrator, dt);
     let start: Vec<f64> = fit.start.iter().copied().collect();
     let goal0: Vec<f64> = fit.goal.iter().copied().collect();
     let shifted: Vec<f64> = goal0
@@ -133,7 +141,7 @@ where
         .map(|(j, v)| v + [0.1, -0.2, 0.3][j % 3])
         .collect();
     for goal in [&goal0, &shifted] {
-        if let Ok(tr) = d.rollout(&start, goal, dt, None, &o) {
+        if let Ok(tr) = d.rollout(&start, goal, &o) {
             stat(if c.0 {
                 "pos rollout ok, well-conditioned"
             } else {
@@ -169,11 +177,11 @@ fn orientation(d: &OrientationDmp, integrator: Integrator) {
     let mut c = model_cond(cfg, &fit.sys);
     c.bounded(fit.initial_error.as_slice(), 1e3);
     let dt = pick_dt(cfg, fit.sys.tau_demo, fit.sys.duration_demo, &mut c);
-    let o = opts(integrator);
+    let o = opts_dt(integrator, dt);
     let (q0, qg) = (fit.start.to_array(), fit.goal.to_array());
     let other = [qg[0], -qg[2], qg[1], qg[3]];
     for goal in [qg, other] {
-        if let Ok(tr) = d.rollout(q0, goal, dt, None, &o) {
+        if let Ok(tr) = d.rollout(q0, goal, &o) {
             stat(if c.0 {
                 "ori rollout ok, well-conditioned"
             } else {
@@ -216,19 +224,10 @@ fn cartesian(d: &CartesianDmp, integrator: Integrator) {
     let dt = pick_dt(cfg, pf.sys.tau_demo, pf.sys.duration_demo, &mut c);
     // the orientation part runs on the position's τ and grid
     c.require(of.sys.tau_demo == pf.sys.tau_demo);
-    let o = opts(integrator);
+    // both parts with the free R_g (the default `rotation` and `orientation_rotation`)
+    let o = opts_dt(integrator, dt);
     let (q0, qg) = (of.start.to_array(), of.goal.to_array());
-    let r = RotationSpec::Free;
-    if let Ok((p, q)) = d.rollout(
-        pf.start.as_slice(),
-        pf.goal.as_slice(),
-        q0,
-        qg,
-        dt,
-        None,
-        &o,
-        &r,
-    ) {
+    if let Ok((p, q)) = d.rollout(pf.start.as_slice(), pf.goal.as_slice(), q0, qg, &o) {
         expect_finite(c, "cart.pos", &p.pos, dt);
         expect_finite(c, "cart.quat", &q.quat, dt);
         expect_finite(c, "cart.omega", &q.omega, dt);

@@ -221,9 +221,9 @@ fn orientation_only(
             .ok()
             .map(|(a, b)| (fit.initial_error, fit.exec_frame(a, b, oi.branch).1));
         let rot = rotation(g, dirs);
-        let opts = oi.exec(rot.clone());
         let (tau, dur) = oi.grid(fit.sys.tau_demo, fit.sys.duration_demo);
         let Some(dt) = pick_dt(g, dur) else { continue };
+        let opts = oi.exec(rot.clone(), dt);
         let mut c = base;
         c.within(quat_norm(&q0), 1e-3, 1e3)
             .within(quat_norm(&qg), 1e-3, 1e3)
@@ -235,7 +235,7 @@ fn orientation_only(
             "rollout: q0 = {q0:?}, qg = {qg:?}, dt = {dt:e}, duration = {:?}, opts = {opts:?}",
             oi.duration
         );
-        let traj = dmp.rollout(q0, qg, dt, oi.duration, &opts);
+        let traj = dmp.rollout(q0, qg, &opts);
         if let Ok(tr) = &traj {
             stat(if c.0 {
                 "ori rollout ok, well-conditioned"
@@ -272,7 +272,7 @@ fn orientation_only(
             }
             if let Some(d) = &loaded {
                 let back = d
-                    .rollout(q0, qg, dt, oi.duration, &opts)
+                    .rollout(q0, qg, &opts)
                     .expect("reloaded model refused a rollout");
                 assert!(
                     same(&back.quat, &tr.quat),
@@ -287,7 +287,7 @@ fn orientation_only(
         let qgs: Vec<_> = (0..nb)
             .map(|i| if i == 0 { qg } else { g.quat() })
             .collect();
-        if let Ok(bt) = dmp.rollout_batch(&q0s, &qgs, dt, oi.duration, &opts) {
+        if let Ok(bt) = dmp.rollout_batch(&q0s, &qgs, &opts) {
             let k1 = bt.t.len();
             assert_eq!(bt.quat.len(), 4 * k1 * b);
             let mut cb = c;
@@ -401,9 +401,12 @@ fn cartesian(
             .ok()
             .map(|(a, b)| (ofit.initial_error, ofit.exec_frame(a, b, oi.branch).1));
         let orot = rotation(g, dirs);
-        let opts = oi.exec(prot.clone());
         let (tau, dur) = oi.grid(pfit.sys.tau_demo, pfit.sys.duration_demo);
         let Some(dt) = pick_dt(g, dur) else { continue };
+        let opts = ExecOptions {
+            orientation_rotation: orot.clone(),
+            ..oi.exec(prot.clone(), dt)
+        };
         let mut c = base;
         c.bounded(start.as_slice(), 1e4)
             .bounded(goal.as_slice(), 1e4)
@@ -412,19 +415,10 @@ fn cartesian(
             .step(ci, dt, tau);
         rotation_cond(&mut c, &prot);
         rotation_cond(&mut c, &orot);
-        let ctx = (ci, start, goal, q0, qg, dt, &opts, &orot);
+        let ctx = (ci, start, goal, q0, qg, dt, &opts);
 
-        tr!("cartesian rollout: start = {start:?}, goal = {goal:?}, q0 = {q0:?}, qg = {qg:?}, dt = {dt:e}, opts = {opts:?}, ori_rotation = {orot:?}");
-        if let Ok((p, o)) = dmp.rollout(
-            start.as_slice(),
-            goal.as_slice(),
-            q0,
-            qg,
-            dt,
-            oi.duration,
-            &opts,
-            &orot,
-        ) {
+        tr!("cartesian rollout: start = {start:?}, goal = {goal:?}, q0 = {q0:?}, qg = {qg:?}, dt = {dt:e}, opts = {opts:?}");
+        if let Ok((p, o)) = dmp.rollout(start.as_slice(), goal.as_slice(), q0, qg, &opts) {
             stat(if c.0 {
                 "cart rollout ok, well-conditioned"
             } else {
@@ -441,15 +435,15 @@ fn cartesian(
             // The two parts rolled out separately give the same values.
             let sp = dmp
                 .position
-                .rollout(start.as_slice(), goal.as_slice(), dt, oi.duration, &opts)
+                .rollout(start.as_slice(), goal.as_slice(), &opts)
                 .expect("position part refused what the Cartesian rollout accepted");
             let o_opts = ExecOptions {
                 rotation: orot.clone(),
-                ..opts
+                ..opts.clone()
             };
             let so = dmp
                 .orientation
-                .rollout(q0, qg, dt, oi.duration, &o_opts)
+                .rollout(q0, qg, &o_opts)
                 .expect("orientation part refused what the Cartesian rollout accepted");
             assert!(
                 same(&sp.pos, &p.pos) && same(&sp.acc, &p.acc),
@@ -461,16 +455,7 @@ fn cartesian(
             );
             if let Some(d) = &loaded {
                 let (bp, bo) = d
-                    .rollout(
-                        start.as_slice(),
-                        goal.as_slice(),
-                        q0,
-                        qg,
-                        dt,
-                        oi.duration,
-                        &opts,
-                        &orot,
-                    )
+                    .rollout(start.as_slice(), goal.as_slice(), q0, qg, &opts)
                     .expect("reloaded Cartesian model refused a rollout");
                 assert!(
                     same(&bp.pos, &p.pos) && same(&bo.quat, &o.quat),
@@ -479,7 +464,7 @@ fn cartesian(
             }
         }
 
-        let Ok(mut run) = dmp.start(start.as_slice(), goal.as_slice(), q0, qg, &opts, &orot) else {
+        let Ok(mut run) = dmp.start(start.as_slice(), goal.as_slice(), q0, qg, &opts) else {
             continue;
         };
         let mut cr = c;

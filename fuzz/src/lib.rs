@@ -430,13 +430,18 @@ impl OptsIn {
         }
     }
 
-    pub fn exec(&self, rotation: RotationSpec) -> ExecOptions {
+    /// The options of a rollout at step `dt` (and of a runner, which ignores `dt` and
+    /// `duration`), open loop: no phase stopping, goal filter or obstacles.
+    pub fn exec(&self, rotation: RotationSpec, dt: f64) -> ExecOptions {
         ExecOptions {
             tau: self.tau,
+            dt,
+            duration: self.duration,
             rotation,
             integrator: self.integrator,
             initial_velocity: self.initial_velocity,
             branch: self.branch,
+            ..ExecOptions::default()
         }
     }
 

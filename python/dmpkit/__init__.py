@@ -9,8 +9,8 @@ docs/math.md; the compiled core (``backend="rust"``) and the NumPy reference (``
 
 from __future__ import annotations
 
-from . import layout
-from ._constants import FORMULATIONS
+from . import layout as layout  # a module: an attribute, not in __all__
+from ._constants import FORMULATIONS as FORMULATIONS
 from ._errors import DMPError
 from .coupling import Obstacles
 from .dmp import DMP, CartesianDMP, DMPWarning, OrientationDMP, PositionDMP
@@ -42,13 +42,14 @@ def __dir__() -> list[str]:
     return sorted(set(globals()) | set(_LAZY))
 
 
+#: What ``from dmpkit import *`` gives: the classes and functions of the library. The
+#: modules (``layout``, ``options``, ``runners`` and the layers above) stay attributes.
 __all__ = [
     "CartesianDMP",
     "CartesianTrajectory",
     "DMP",
     "DMPError",
     "DMPWarning",
-    "FORMULATIONS",
     "Obstacles",
     "OrientationDMP",
     "OrientationTrajectory",
@@ -57,13 +58,8 @@ __all__ = [
     "PositionTrajectory",
     "Trajectory",
     "Workbench",
-    "clik",
-    "metrics",
-    "robots",
-    "sim",
     "dumps",
     "get_memory_limit",
-    "layout",
     "load",
     "loads",
     "memory_limit",

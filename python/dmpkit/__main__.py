@@ -292,8 +292,9 @@ def reproduce(args: argparse.Namespace) -> int:
         figures: list[Path] = []
     elif plotting.available():
         from .study.figures import save_study_figures
+        from .study.scenario_figures import save_figures
 
-        figures = plotting.save_figures(runs, out)
+        figures = save_figures(runs, out)
         demos = {s.name: demo for s, demo, _ in runs}
         figures += save_study_figures(results, demos, out, study)
     else:

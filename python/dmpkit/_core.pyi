@@ -6,10 +6,10 @@ from typing import Any, final
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .options import ExecOptions, ModelParams
+
 _F = NDArray[np.float64]
 _Rotation = tuple[str, _F | None, _F | None, _F | None]
-#: Point obstacles ``(centers (M, 3), gamma, beta)``.
-_Obstacles = tuple[_F, float, float]
 
 __all__ = [
     "PositionEngine",
@@ -54,20 +54,12 @@ def model_from_json(
 ) -> PositionEngine | OrientationEngine | CartesianEngine | DMPEngine: ...
 def free_rotation_nd(n_d: _F, n: _F) -> _F: ...
 def clik_track_dh(
-    dh: _F,
-    base: _F,
-    tool: _F,
+    arm: tuple[_F, _F, _F],
     q0: _F,
-    pos: _F,
-    vel: _F,
-    quat: _F,
-    omega: _F,
+    reference: tuple[_F, _F, _F, _F],
     dt: float,
-    kp: float,
-    ko: float,
-    damping: float,
-    clip: _F | None = None,
-    clip_margin: float = 0.0,
+    gains: tuple[float, float, float],
+    clip: tuple[_F, float] | None = None,
 ) -> tuple[_F, _F, _F, _F, _F]: ...
 def scaling_rotation(
     n_d: _F, n: _F, rotation_spec: _Rotation, demo_plane_normal: _F | None = None
@@ -115,17 +107,7 @@ class PositionRunner:
 
 @final
 class PositionEngine:
-    def __new__(
-        cls,
-        n_kernels: int,
-        alpha_z: float,
-        beta_z: float,
-        alpha_x: float,
-        formulation: str,
-        train: str,
-        ridge: float,
-        kernel_width: float,
-    ) -> PositionEngine: ...
+    def __new__(cls, params: ModelParams) -> PositionEngine: ...
     def fit(
         self,
         t: _F,
@@ -134,11 +116,9 @@ class PositionEngine:
         y_ddot: _F | None = None,
         tau_demo: float | None = None,
     ) -> list[str]: ...
-    def to_json(self) -> str: ...
     @property
     def fitted(self) -> bool: ...
-    @property
-    def n_dims(self) -> int | None: ...
+    def to_json(self) -> str: ...
     @property
     def weights(self) -> _F: ...
     @property
@@ -150,50 +130,21 @@ class PositionEngine:
     @property
     def duration_demo(self) -> float: ...
     @property
-    def demo_start(self) -> _F: ...
-    @property
-    def demo_goal(self) -> _F: ...
-    @property
     def demo_initial_velocity(self) -> _F: ...
     @property
     def demo_plane_normal(self) -> _F | None: ...
-    def rollout(
-        self,
-        start: _F,
-        goal: _F,
-        dt: float,
-        tau: float | None,
-        duration: float | None,
-        rotation: _Rotation,
-        integrator: str,
-        initial_velocity: str,
-        obstacles: _Obstacles | None = None,
-    ) -> tuple[_F, _F, _F, _F, _F]: ...
+    @property
+    def n_dims(self) -> int | None: ...
+    @property
+    def demo_start(self) -> _F: ...
+    @property
+    def demo_goal(self) -> _F: ...
+    def rollout(self, start: _F, goal: _F, options: ExecOptions) -> tuple[_F, _F, _F, _F, _F]: ...
     def rollout_batch(
-        self,
-        starts: _F,
-        goals: _F,
-        dt: float,
-        tau: float | None,
-        duration: float | None,
-        rotation: _Rotation,
-        integrator: str,
-        initial_velocity: str,
-        weights: _F | None = None,
+        self, starts: _F, goals: _F, options: ExecOptions, weights: _F | None = None
     ) -> tuple[_F, _F, _F, _F, _F]: ...
     def with_weights(self, weights: _F) -> PositionEngine: ...
-    def start(
-        self,
-        start: _F,
-        goal: _F,
-        tau: float | None,
-        rotation: _Rotation,
-        integrator: str,
-        initial_velocity: str,
-        phase_stop: float = 0.0,
-        goal_filter: float | None = None,
-        obstacles: _Obstacles | None = None,
-    ) -> PositionRunner: ...
+    def start(self, start: _F, goal: _F, options: ExecOptions) -> PositionRunner: ...
 
 @final
 class DMPRunner:
@@ -237,17 +188,7 @@ class DMPRunner:
 
 @final
 class DMPEngine:
-    def __new__(
-        cls,
-        n_kernels: int,
-        alpha_z: float,
-        beta_z: float,
-        alpha_x: float,
-        formulation: str,
-        train: str,
-        ridge: float,
-        kernel_width: float,
-    ) -> DMPEngine: ...
+    def __new__(cls, params: ModelParams) -> DMPEngine: ...
     def fit(
         self,
         t: _F,
@@ -256,11 +197,9 @@ class DMPEngine:
         y_ddot: _F | None = None,
         tau_demo: float | None = None,
     ) -> list[str]: ...
-    def to_json(self) -> str: ...
     @property
     def fitted(self) -> bool: ...
-    @property
-    def n_dims(self) -> int | None: ...
+    def to_json(self) -> str: ...
     @property
     def weights(self) -> _F: ...
     @property
@@ -272,50 +211,21 @@ class DMPEngine:
     @property
     def duration_demo(self) -> float: ...
     @property
-    def demo_start(self) -> _F: ...
-    @property
-    def demo_goal(self) -> _F: ...
-    @property
     def demo_initial_velocity(self) -> _F: ...
     @property
     def demo_plane_normal(self) -> _F | None: ...
-    def rollout(
-        self,
-        start: _F,
-        goal: _F,
-        dt: float,
-        tau: float | None,
-        duration: float | None,
-        rotation: _Rotation,
-        integrator: str,
-        initial_velocity: str,
-        obstacles: _Obstacles | None = None,
-    ) -> tuple[_F, _F, _F, _F, _F]: ...
+    @property
+    def n_dims(self) -> int | None: ...
+    @property
+    def demo_start(self) -> _F: ...
+    @property
+    def demo_goal(self) -> _F: ...
+    def rollout(self, start: _F, goal: _F, options: ExecOptions) -> tuple[_F, _F, _F, _F, _F]: ...
     def rollout_batch(
-        self,
-        starts: _F,
-        goals: _F,
-        dt: float,
-        tau: float | None,
-        duration: float | None,
-        rotation: _Rotation,
-        integrator: str,
-        initial_velocity: str,
-        weights: _F | None = None,
+        self, starts: _F, goals: _F, options: ExecOptions, weights: _F | None = None
     ) -> tuple[_F, _F, _F, _F, _F]: ...
     def with_weights(self, weights: _F) -> DMPEngine: ...
-    def start(
-        self,
-        start: _F,
-        goal: _F,
-        tau: float | None,
-        rotation: _Rotation,
-        integrator: str,
-        initial_velocity: str,
-        phase_stop: float = 0.0,
-        goal_filter: float | None = None,
-        obstacles: _Obstacles | None = None,
-    ) -> DMPRunner: ...
+    def start(self, start: _F, goal: _F, options: ExecOptions) -> DMPRunner: ...
 
 @final
 class OrientationRunner:
@@ -359,21 +269,11 @@ class OrientationRunner:
 
 @final
 class OrientationEngine:
-    def __new__(
-        cls,
-        n_kernels: int,
-        alpha_z: float,
-        beta_z: float,
-        alpha_x: float,
-        formulation: str,
-        train: str,
-        ridge: float,
-        kernel_width: float,
-    ) -> OrientationEngine: ...
+    def __new__(cls, params: ModelParams) -> OrientationEngine: ...
     def fit(self, t: _F, q: _F, tau_demo: float | None = None) -> list[str]: ...
-    def to_json(self) -> str: ...
     @property
     def fitted(self) -> bool: ...
+    def to_json(self) -> str: ...
     @property
     def weights(self) -> _F: ...
     @property
@@ -385,53 +285,23 @@ class OrientationEngine:
     @property
     def duration_demo(self) -> float: ...
     @property
+    def demo_initial_velocity(self) -> _F: ...
+    @property
+    def demo_plane_normal(self) -> _F | None: ...
+    @property
     def demo_start(self) -> _F: ...
     @property
     def demo_goal(self) -> _F: ...
     @property
     def demo_initial_error(self) -> _F: ...
-    @property
-    def demo_initial_velocity(self) -> _F: ...
-    @property
-    def demo_plane_normal(self) -> _F | None: ...
     def rollout(
-        self,
-        q_start: _F,
-        q_goal: _F,
-        dt: float,
-        tau: float | None,
-        duration: float | None,
-        rotation: _Rotation,
-        integrator: str,
-        initial_velocity: str,
-        branch: str,
+        self, q_start: _F, q_goal: _F, options: ExecOptions
     ) -> tuple[_F, _F, _F, _F, _F, _F]: ...
     def rollout_batch(
-        self,
-        q_starts: _F,
-        q_goals: _F,
-        dt: float,
-        tau: float | None,
-        duration: float | None,
-        rotation: _Rotation,
-        integrator: str,
-        initial_velocity: str,
-        branch: str,
-        weights: _F | None = None,
+        self, q_starts: _F, q_goals: _F, options: ExecOptions, weights: _F | None = None
     ) -> tuple[_F, _F, _F, _F, _F, _F]: ...
     def with_weights(self, weights: _F) -> OrientationEngine: ...
-    def start(
-        self,
-        q_start: _F,
-        q_goal: _F,
-        tau: float | None,
-        rotation: _Rotation,
-        integrator: str,
-        initial_velocity: str,
-        branch: str,
-        phase_stop: float = 0.0,
-        goal_filter: float | None = None,
-    ) -> OrientationRunner: ...
+    def start(self, q_start: _F, q_goal: _F, options: ExecOptions) -> OrientationRunner: ...
 
 @final
 class CartesianPositionView:
@@ -541,17 +411,7 @@ class CartesianRunner:
 
 @final
 class CartesianEngine:
-    def __new__(
-        cls,
-        n_kernels: int,
-        alpha_z: float,
-        beta_z: float,
-        alpha_x: float,
-        formulation: str,
-        train: str,
-        ridge: float,
-        kernel_width: float,
-    ) -> CartesianEngine: ...
+    def __new__(cls, params: ModelParams) -> CartesianEngine: ...
     def fit(
         self,
         t: _F,
@@ -572,34 +432,17 @@ class CartesianEngine:
         self, position: _F | None = None, orientation: _F | None = None
     ) -> CartesianEngine: ...
     def rollout(
+        self, start: _F, goal: _F, q_start: _F, q_goal: _F, options: ExecOptions
+    ) -> tuple[_F, _F, _F, _F, _F, _F, _F, _F, _F]: ...
+    def rollout_batch(
         self,
-        start: _F,
-        goal: _F,
-        q_start: _F,
-        q_goal: _F,
-        dt: float,
-        tau: float | None,
-        duration: float | None,
-        pos_rotation: _Rotation,
-        ori_rotation: _Rotation,
-        integrator: str,
-        initial_velocity: str,
-        branch: str,
-        obstacles: _Obstacles | None = None,
+        starts: _F,
+        goals: _F,
+        q_starts: _F,
+        q_goals: _F,
+        options: ExecOptions,
+        weights: tuple[_F | None, _F | None] | None = None,
     ) -> tuple[_F, _F, _F, _F, _F, _F, _F, _F, _F]: ...
     def start(
-        self,
-        start: _F,
-        goal: _F,
-        q_start: _F,
-        q_goal: _F,
-        tau: float | None,
-        pos_rotation: _Rotation,
-        ori_rotation: _Rotation,
-        integrator: str,
-        initial_velocity: str,
-        branch: str,
-        phase_stop: float = 0.0,
-        goal_filter: float | None = None,
-        obstacles: _Obstacles | None = None,
+        self, start: _F, goal: _F, q_start: _F, q_goal: _F, options: ExecOptions
     ) -> CartesianRunner: ...

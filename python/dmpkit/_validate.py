@@ -233,11 +233,12 @@ def as_vector(x: Any, name: str, length: int = 3) -> np.ndarray:
     return np.ascontiguousarray(a)
 
 
-def as_rows(x: Any, name: str, width: int = 3, n: int | None = None) -> np.ndarray:
-    """A finite, C-contiguous float64 array of shape ``(T, width)`` (``T = n`` if given)."""
+def as_rows(x: Any, name: str, width: int = 3, n: int | None = None, rows: str = "T") -> np.ndarray:
+    """A finite, C-contiguous float64 array of shape ``(T, width)`` (``T = n`` if given;
+    ``rows`` names the row count in messages: ``"T"`` samples, ``"M"`` obstacles, ...)."""
     a = _array(x, name)
     if a.ndim != 2 or a.shape[1] != width:
-        raise DMPError(f"{name}: expected shape (T, {width}), got {a.shape}")
+        raise DMPError(f"{name}: expected shape ({rows}, {width}), got {a.shape}")
     if n is not None and a.shape[0] != n:
         raise DMPError(f"{name}: expected {n} rows (one per time stamp), got {a.shape[0]}")
     _finite(a, name)

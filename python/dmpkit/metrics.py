@@ -2,7 +2,7 @@
 (``python -m dmpkit reproduce``) and for your own tasks.
 
 Shape: :func:`shape_distortion` (position paths, or orientation error curves from
-:func:`orientation_error`). Safety: :func:`plane_deviation`, :func:`workbench_penetration`.
+:func:`orientation_error_curve`). Safety: :func:`plane_deviation`, :func:`workbench_penetration`.
 Speed: :func:`peak_speed_ratio` with :func:`angular_velocity` for a recorded quaternion sequence.
 Scaling: :func:`global_scaling` (``s_g``, ``R_g``), :func:`axis_angle`, :func:`original_scaling`
 (``S_g``), :func:`initial_orientation_error` (``e_Q,0``, math.md §7). Robot feasibility comes
@@ -59,7 +59,7 @@ __all__ = [
     "early_burst",
     "global_scaling",
     "initial_orientation_error",
-    "orientation_error",
+    "orientation_error_curve",
     "original_scaling",
     "peak_speed_ratio",
     "plane_deviation",
@@ -94,7 +94,7 @@ def shape_distortion(demo: Any, execution: Any) -> float:
     ----------
     demo, execution : array_like, shape (T, 3)
         Paths sampled at corresponding instants (same T): positions, or orientation error
-        curves (rotation vectors, :func:`orientation_error`).
+        curves (rotation vectors, :func:`orientation_error_curve`).
 
     Returns
     -------
@@ -227,7 +227,7 @@ def angular_velocity(t: Any, quat: Any) -> np.ndarray:
     return 2.0 * quat_mul(q_dot, quat_conj(q))[:, 1:]
 
 
-def orientation_error(quat: Any, q_goal: Any) -> np.ndarray:
+def orientation_error_curve(quat: Any, q_goal: Any) -> np.ndarray:
     """The orientation error curve ``e_Q(t) = 2 log(Q_g' Q_bar(t))`` (math.md §1, 7): the rotation
     vector still to turn, 0 at the goal.
 

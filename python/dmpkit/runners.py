@@ -12,7 +12,13 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["CartesianRunner", "OrientationRunner", "PointRunner"]
+__all__ = [
+    "CartesianRunner",
+    "OrientationPart",
+    "OrientationRunner",
+    "PointRunner",
+    "PositionPart",
+]
 
 _F = NDArray[np.float64]
 
@@ -213,6 +219,75 @@ class OrientationRunner(Protocol):
         """Temporal scaling ``τ``."""
 
 
+class PositionPart(Protocol):
+    """The position part of a :class:`CartesianRunner`: a live, read-only view of its state
+    (``step``, ``step_into`` and ``set_goal`` raise: both parts share one phase)."""
+
+    @property
+    def pos(self) -> _F:
+        """Position, shape (3,)."""
+
+    @property
+    def vel(self) -> _F:
+        """Velocity, shape (3,)."""
+
+    @property
+    def acc(self) -> _F:
+        """Acceleration, shape (3,)."""
+
+    @property
+    def goal(self) -> _F:
+        """The commanded position goal, shape (3,)."""
+
+    @property
+    def phase(self) -> float:
+        """Phase ``x``."""
+
+    @property
+    def t(self) -> float:
+        """Time since the start (s)."""
+
+    @property
+    def tau(self) -> float:
+        """Temporal scaling ``τ``."""
+
+
+class OrientationPart(Protocol):
+    """The orientation part of a :class:`CartesianRunner`: a live, read-only view of its state."""
+
+    @property
+    def quat(self) -> _F:
+        """Orientation, shape (4,)."""
+
+    @property
+    def omega(self) -> _F:
+        """Angular velocity, shape (3,)."""
+
+    @property
+    def omega_dot(self) -> _F:
+        """Angular acceleration, shape (3,)."""
+
+    @property
+    def error(self) -> _F:
+        """Orientation error ``e_Q``, shape (3,)."""
+
+    @property
+    def goal(self) -> _F:
+        """The commanded orientation goal, shape (4,)."""
+
+    @property
+    def phase(self) -> float:
+        """Phase ``x``."""
+
+    @property
+    def t(self) -> float:
+        """Time since the start (s)."""
+
+    @property
+    def tau(self) -> float:
+        """Temporal scaling ``τ``."""
+
+
 class CartesianRunner(Protocol):
     """A running Cartesian DMP (:meth:`dmpkit.CartesianDMP.start`): both parts on one phase."""
 
@@ -317,6 +392,10 @@ class CartesianRunner(Protocol):
         """Angular acceleration, shape (3,)."""
 
     @property
+    def error(self) -> _F:
+        """Orientation error ``e_Q``, shape (3,)."""
+
+    @property
     def phase(self) -> float:
         """Phase ``x`` (shared by both parts)."""
 
@@ -343,3 +422,11 @@ class CartesianRunner(Protocol):
     @property
     def tau(self) -> float:
         """Temporal scaling ``τ``."""
+
+    @property
+    def position(self) -> PositionPart:
+        """The position part, a live read-only view."""
+
+    @property
+    def orientation(self) -> OrientationPart:
+        """The orientation part, a live read-only view."""

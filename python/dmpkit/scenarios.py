@@ -436,8 +436,8 @@ def _metrics(
         "goal_error": float(np.linalg.norm(ex.pos[-1] - s.goal)),
     }
     if not s.orientation_fixed:
-        e_demo = m.orientation_error(demo.quat, demo.quat[-1])
-        e_exec = m.orientation_error(_on_demo_grid(ex, demo, ex.quat), s.q_goal)
+        e_demo = m.orientation_error_curve(demo.quat, demo.quat[-1])
+        e_exec = m.orientation_error_curve(_on_demo_grid(ex, demo, ex.quat), s.q_goal)
         out["orientation_distortion"] = m.shape_distortion(e_demo, e_exec)
         omega_demo = m.angular_velocity(demo.t, demo.quat)
         out["peak_angular_speed_ratio"] = m.peak_speed_ratio(omega_demo, ex.omega)

@@ -32,3 +32,14 @@ crun: CartesianRunner = cart.start(y[0], y[-1], q[0], q[-1], obstacles=dmpkit.Ob
 crun.step(0.002, y=crun.pos, q=crun.quat)
 model = dmpkit.loads(cart.to_json())
 print(type(model).__name__, phase, goal.shape, traj.pos.shape)
+
+# a joint-space DMP: n_dims is an int after the fit, so buffers are sized without a cast
+joints = dmpkit.DMP(n_kernels=20).fit(t, np.stack([s, -s], axis=1))
+jbuf = np.zeros(3 * joints.n_dims + 1)
+jrun: PointRunner = joints.start([0.0, 0.0], [1.0, -1.0])
+jrun.step_into(0.002, jbuf)
+# with_weights keeps the model's class
+moved: dmpkit.PositionDMP = dmp.with_weights(dmp.weights * 1.1)
+cmoved: dmpkit.CartesianDMP = cart.with_weights(orientation=cart.orientation_weights)
+n: int = dmp.n_kernels
+print(jbuf.shape, moved.n_dims, cmoved.fitted, n)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -74,6 +75,34 @@ def orientation_error(q_desired: Any, q_actual: Any) -> np.ndarray:
     a = a / np.linalg.norm(a)
     b = b / np.linalg.norm(b)
     return np.array(_ori_err(*a.tolist(), *b.tolist()))
+
+
+#: ``q -> (p (3,), Q (4,), J (6, n))``: a robot's forward kinematics and Jacobian at once.
+FkJacobian = Callable[[np.ndarray], tuple[Any, Any, Any]]
+
+
+def fk_jacobian(robot: Any) -> FkJacobian:
+    """The robot's ``fk_jacobian`` when it has one (one pass over the chain), else ``fk`` and
+    ``jacobian`` called in turn."""
+    f = getattr(robot, "fk_jacobian", None)
+    if callable(f):
+        return f  # type: ignore[no-any-return]
+
+    def both(q: np.ndarray) -> tuple[Any, Any, Any]:
+        p, quat = robot.fk(q)
+        return p, quat, robot.jacobian(q)
+
+    return both
+
+
+def pose_error(p: Any, quat: Any, pd: np.ndarray, qd: np.ndarray) -> np.ndarray:
+    """``[p_d − p; e_o]`` (6,) of math.md §9, ``e_o`` the short-way orientation error from the
+    unit quaternion ``quat`` to ``qd``."""
+    e = np.empty(6)
+    e[:3] = pd - np.asarray(p)
+    qa = np.asarray(quat, dtype=np.float64)
+    e[3:] = _ori_err(qd[0], qd[1], qd[2], qd[3], qa[0], qa[1], qa[2], qa[3])
+    return e
 
 
 def damped_pinv(jacobian: Any, damping: float = DEFAULT_DAMPING) -> np.ndarray:

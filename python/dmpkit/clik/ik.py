@@ -12,16 +12,12 @@ import numpy as np
 from .. import _validate as v
 from .._errors import DMPError
 from ..robots import check_robot
-from ._common import MAX_IK_ITERATIONS, MAX_IK_RESTARTS, _ori_err
-from .references import _fk_jac
+from ._common import MAX_IK_ITERATIONS, MAX_IK_RESTARTS, FkJacobian, fk_jacobian, pose_error
 
 
-def _pose_error(robot_fkj: Any, q: np.ndarray, pd: np.ndarray, qd: np.ndarray) -> Any:
+def _pose_error(robot_fkj: FkJacobian, q: np.ndarray, pd: np.ndarray, qd: np.ndarray) -> Any:
     p, qa, jac = robot_fkj(q)
-    e = np.empty(6)
-    e[:3] = pd - p
-    e[3:] = _ori_err(qd[0], qd[1], qd[2], qd[3], qa[0], qa[1], qa[2], qa[3])
-    return e, jac
+    return pose_error(p, qa, pd, qd), jac
 
 
 def initial_configuration(
@@ -111,7 +107,7 @@ def initial_configuration(
         start = np.zeros(n) if home is None else v.as_vector(home, "robot.home", n)
     else:
         start = v.as_vector(q_seed, "q_seed", n)
-    fkj = _fk_jac(robot)
+    fkj = fk_jacobian(robot)
     if isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or seed < 0:
         raise DMPError(f"seed must be an integer >= 0, got {v.show(seed)}")
     rng = np.random.default_rng(int(seed))

@@ -20,8 +20,9 @@ from ._common import (
     TRACK_DOUBLES_FIXED,
     TRACK_DOUBLES_PER_JOINT,
     _ori_err,
+    fk_jacobian,
 )
-from .references import RunnerReference, TrajectoryReference, _fk_jac, _is_runner, _workbench
+from .references import RunnerReference, TrajectoryReference, _is_runner, _workbench
 from .results import TrackingResult, _violations
 
 
@@ -173,18 +174,10 @@ def track(
         from .._core import clik_track_dh
 
         dh, base, tool = arm
+        reference = tuple(np.ascontiguousarray(a, dtype=np.float64) for a in (pd, vd, qd, wd))
+        clip = (np.ascontiguousarray(vlimits, dtype=np.float64), CLIP_MARGIN)
         q_out, qdot_out, pos_out, quat_out, ori_err = clik_track_dh(
-            dh,
-            base,
-            tool,
-            q,
-            *(np.ascontiguousarray(a, dtype=np.float64) for a in (pd, vd, qd, wd)),
-            dt_,
-            kp_,
-            ko_,
-            lam,
-            np.ascontiguousarray(vlimits, dtype=np.float64) if clip_speed else None,
-            CLIP_MARGIN,
+            (dh, base, tool), q, reference, dt_, (kp_, ko_, lam), clip if clip_speed else None
         )
     else:
         q_out, qdot_out, pos_out, quat_out, ori_err = _numpy_loop(
@@ -262,7 +255,7 @@ def _numpy_loop(
     rhs = np.empty(6)
     lam2 = lam * lam
     diag = np.diag_indices(6)
-    fkj = _fk_jac(robot)
+    fkj = fk_jacobian(robot)
 
     for k in range(k1):
         ref.read(k)

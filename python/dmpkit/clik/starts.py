@@ -30,7 +30,7 @@ from .. import _validate as v
 from .._errors import DMPError
 from ..quaternion import quat_to_rotation
 from ..robots import KukaLWR4, check_robot
-from ._common import orientation_error
+from ._common import fk_jacobian, pose_error
 from .ik import initial_configuration
 from .loop import track
 
@@ -107,23 +107,10 @@ BASE_CLEARANCE = 0.15
 # -- the self-motion ---------------------------------------------------------------------------
 
 
-def _fk_jac(robot: Any) -> Callable[[np.ndarray], tuple[Any, Any, Any]]:
-    f = getattr(robot, "fk_jacobian", None)
-    if callable(f):
-        return f  # type: ignore[no-any-return]
-
-    def both(q: np.ndarray) -> tuple[Any, Any, Any]:
-        p, quat = robot.fk(q)
-        return p, quat, robot.jacobian(q)
-
-    return both
-
-
 def _pose_error(p: Any, quat: Any, pd: np.ndarray, qd: np.ndarray) -> np.ndarray:
-    e = np.empty(6)
-    e[:3] = pd - np.asarray(p)
-    e[3:] = orientation_error(qd, quat)
-    return e
+    """:func:`pose_error` of the normalised quaternions (as :func:`orientation_error`)."""
+    unit = [np.asarray(a, dtype=np.float64) for a in (quat, qd)]
+    return pose_error(p, unit[0] / np.linalg.norm(unit[0]), pd, unit[1] / np.linalg.norm(unit[1]))
 
 
 def _correct(
@@ -303,7 +290,7 @@ def start_configurations(
     home = getattr(robot, "home", None)
     seeds = [None if home is None else v.as_vector(home, "robot.home", n)]
     seeds += [rng.uniform(lo_f, hi_f) for _ in range(explore_)]
-    fkj = _fk_jac(robot)
+    fkj = fk_jacobian(robot)
     components: list[tuple[np.ndarray, float]] = []
     for q_seed in seeds:
         try:

@@ -247,13 +247,20 @@ def output_memory(items: int, samples: int, per_item: int, shared: int) -> None:
         )
 
 
-#: Work values a fit holds per sample and part (as the compiled core counts them).
-FIT_VALUES_PER_SAMPLE = 24
+#: Work values a fit holds per sample, per sample and dimension, and per kernel and dimension
+#: (as the compiled core counts them: derivatives and targets per dimension; phase, stencil and
+#: an orientation's quaternions and error curve per sample).
+FIT_VALUES_PER_SAMPLE = 12
+FIT_VALUES_PER_SAMPLE_AND_DIM = 4
 
 
-def fit_memory(samples: int, n_kernels: int, train: str, ridge: float, parts: int = 1) -> None:
-    """Refuse a fit whose work arrays (and least-squares system) exceed the memory limit."""
-    values = samples * FIT_VALUES_PER_SAMPLE
+def fit_memory(
+    samples: int, n_kernels: int, train: str, ridge: float, parts: int = 1, dims: int = 3
+) -> None:
+    """Refuse a fit of ``samples`` samples of ``dims`` values whose work arrays (and
+    least-squares system) exceed the memory limit."""
+    values = samples * (FIT_VALUES_PER_SAMPLE + FIT_VALUES_PER_SAMPLE_AND_DIM * dims)
+    values += (dims + 2) * n_kernels
     if train == "ls":
         rows = samples + (n_kernels if ridge > 0 else 0)
         values += 3 * rows * n_kernels + n_kernels**2 + 3 * rows
@@ -264,7 +271,8 @@ def fit_memory(samples: int, n_kernels: int, train: str, ridge: float, parts: in
     )
     check_bytes(
         8 * values * parts,
-        f"fitting {samples} samples with {n_kernels} kernels (train='{train}')",
+        f"fitting {samples} samples of {dims} dimensions with {n_kernels} kernels "
+        f"(train='{train}')",
         hint,
     )
 

@@ -21,17 +21,19 @@ class EngineBase:
 
     _fit_call = "fit(t, y)"
 
-    def __init__(
-        self,
-        n_kernels,
-        alpha_z,
-        beta_z,
-        alpha_x,
-        formulation,
-        train="lwr",
-        ridge=0.0,
-        kernel_width=1.0,
-    ):
+    def __init__(self, params):
+        """An unfitted engine of the model's parameters, a mapping (``model.params``, the
+        model file's ``params``): ``n_kernels``, ``alpha_z``, ``beta_z``, ``alpha_x``,
+        ``formulation``, ``train``, ``ridge``, ``kernel_width``."""
+        try:
+            n_kernels, alpha_z, beta_z, alpha_x = (
+                params[k] for k in ("n_kernels", "alpha_z", "beta_z", "alpha_x")
+            )
+            formulation, train, ridge, kernel_width = (
+                params[k] for k in ("formulation", "train", "ridge", "kernel_width")
+            )
+        except (KeyError, TypeError) as exc:
+            raise DMPError(f"params: expected a mapping of the model's parameters, {exc}") from None
         if (
             isinstance(n_kernels, bool)
             or not isinstance(n_kernels, numbers.Integral)
@@ -194,6 +196,13 @@ def check_duration(duration):
     if duration is None:
         return None
     return _checks.positive("duration", duration)
+
+
+def obstacles_of(options):
+    """The obstacles of ``options`` (an ``ExecOptions``) as ``(centers (M, 3), gamma, beta)``, or
+    None."""
+    o = options.obstacles
+    return None if o is None else (o.centers, o.gamma, o.beta)
 
 
 def check_out(out, size: int) -> np.ndarray:

@@ -23,7 +23,7 @@ def model_from_json(text: str) -> Any:
     params = doc["params"]
     kind = doc["kind"]
     if kind == "cartesian":
-        engine = CartesianEngine(**params)
+        engine = CartesianEngine(params)
         if doc["position"] is not None:
             engine.position._fit = fit_from_part(doc["position"])
             engine.orientation._fit = fit_from_part(doc["orientation"])
@@ -33,7 +33,7 @@ def model_from_json(text: str) -> Any:
         "orientation": (OrientationEngine, "orientation"),
         "dmp": (DMPEngine, "dmp"),
     }[kind]
-    engine = cls(**params)
+    engine = cls(params)
     if doc.get(key) is not None:
         engine._fit = fit_from_part(doc[key])
     return engine

@@ -6,6 +6,7 @@ This is the readable statement of docs/math.md and the oracle for the tests.
 from __future__ import annotations
 
 import copy
+import dataclasses
 
 import numpy as np
 
@@ -28,29 +29,11 @@ class CartesianEngine:
     #: The model file's ``kind`` of this engine (FORMAT.md).
     _DOC_KIND = "cartesian"
 
-    def __init__(
-        self,
-        n_kernels,
-        alpha_z,
-        beta_z,
-        alpha_x,
-        formulation,
-        train="lwr",
-        ridge=0.0,
-        kernel_width=1.0,
-    ):
-        self._params = (
-            n_kernels,
-            alpha_z,
-            beta_z,
-            alpha_x,
-            formulation,
-            train,
-            ridge,
-            kernel_width,
-        )
-        self._position = PositionEngine(*self._params)
-        self._orientation = OrientationEngine(*self._params)
+    def __init__(self, params):
+        """An unfitted engine of the model's parameters (a mapping, see ``PositionEngine``)."""
+        self._params = params
+        self._position = PositionEngine(params)
+        self._orientation = OrientationEngine(params)
 
     def fit(self, t, y, q, y_dot=None, y_ddot=None, tau_demo=None) -> list[str]:
         """Fit both parts on one demonstration (math.md §6).
@@ -69,10 +52,10 @@ class CartesianEngine:
         list of str
             Position warnings, then orientation warnings.
         """
-        n, train, ridge = self._params[0], self._params[5], self._params[6]
-        _checks.fit_memory(check_time(t).shape[0], n, train, ridge, parts=2)
-        position = PositionEngine(*self._params)
-        orientation = OrientationEngine(*self._params)
+        p = self._position
+        _checks.fit_memory(check_time(t).shape[0], p.n_kernels, p.train, p.ridge, parts=2)
+        position = PositionEngine(self._params)
+        orientation = OrientationEngine(self._params)
         warnings = position.fit(t, y, y_dot, y_ddot, tau_demo)
         warnings += orientation.fit(t, q, tau_demo)
         # Replace both only when both succeeded.
@@ -124,23 +107,10 @@ class CartesianEngine:
         self._check_fitted()
         return self._position.duration_demo
 
-    def rollout(
-        self,
-        start,
-        goal,
-        q_start,
-        q_goal,
-        dt,
-        tau=None,
-        duration=None,
-        pos_rotation=None,
-        ori_rotation=None,
-        integrator="euler",
-        initial_velocity="zero",
-        branch="demo",
-        obstacles=None,
-    ):
-        """Both rollouts on one grid (math.md §7; obstacles for the position, math.md §11).
+    def rollout(self, start, goal, q_start, q_goal, options):
+        """Both rollouts on one grid (math.md §7; obstacles for the position, math.md §11), with
+        the options of ``options`` (an ``ExecOptions``: ``rotation`` the position's,
+        ``orientation_rotation`` the orientation's).
 
         Returns
         -------
@@ -152,62 +122,49 @@ class CartesianEngine:
         k_steps = _checks.time_grid_size(
             fit.duration_demo,
             fit.tau_demo,
-            check_dt(dt),
-            check_tau(tau, fit.tau_demo),
-            check_duration(duration),
+            check_dt(options.dt),
+            check_tau(options.tau, fit.tau_demo),
+            check_duration(options.duration),
         )
         # position 9 and orientation 13 values per sample; time and phase for each part
         _checks.output_memory(1, k_steps + 1, 22, 4)
-        t, pos, vel, acc, ph = self._position.rollout(
-            start, goal, dt, tau, duration, pos_rotation, integrator, initial_velocity, obstacles
-        )
+        t, pos, vel, acc, ph = self._position.rollout(start, goal, options)
         _, quat, omega, omega_dot, _, error = self._orientation.rollout(
-            q_start, q_goal, dt, tau, duration, ori_rotation, integrator, initial_velocity, branch
+            q_start, q_goal, _orientation_part(options)
         )
         return t, pos, vel, acc, quat, omega, omega_dot, ph, error
 
-    def start(
-        self,
-        start,
-        goal,
-        q_start,
-        q_goal,
-        tau=None,
-        pos_rotation=None,
-        ori_rotation=None,
-        integrator="euler",
-        initial_velocity="zero",
-        branch="demo",
-        phase_stop=0.0,
-        goal_filter=None,
-        obstacles=None,
-    ) -> CartesianRunner:
+    def rollout_batch(self, starts, goals, q_starts, q_goals, options, weights=None):
+        """:meth:`rollout` for each item, stacked; ``weights`` is None or a pair of each part's
+        weight sets ``(B, N, 3)`` (or None). Obstacles are refused (a batch does not avoid them).
+
+        Returns the arrays of :meth:`rollout` with a leading axis B (``t`` and ``phase``
+        shared)."""
+        self._check_fitted()
+        if options.obstacles is not None:
+            raise DMPError(
+                "obstacles: a batch does not avoid obstacles; roll out each item with "
+                "rollout(..., obstacles=...)"
+            )
+        wp, wo = (None, None) if weights is None else weights
+        t, pos, vel, acc, ph = self._position.rollout_batch(starts, goals, options, wp)
+        _, quat, omega, omega_dot, _, error = self._orientation.rollout_batch(
+            q_starts, q_goals, _orientation_part(options), wo
+        )
+        return t, pos, vel, acc, quat, omega, omega_dot, ph, error
+
+    def start(self, start, goal, q_start, q_goal, options) -> CartesianRunner:
         """A :class:`CartesianRunner` at the math.md §7 start state (closed-loop options of
         math.md §11 for both parts; obstacles for the position)."""
         self._check_fitted()
-        pos = self._position.start(
-            start,
-            goal,
-            tau,
-            pos_rotation,
-            integrator,
-            initial_velocity,
-            phase_stop,
-            goal_filter,
-            obstacles,
-        )
-        ori = self._orientation.start(
-            q_start,
-            q_goal,
-            tau,
-            ori_rotation,
-            integrator,
-            initial_velocity,
-            branch,
-            phase_stop,
-            goal_filter,
-        )
+        pos = self._position.start(start, goal, options)
+        ori = self._orientation.start(q_start, q_goal, _orientation_part(options))
         return CartesianRunner(pos, ori)
+
+
+def _orientation_part(options):
+    """The options of the orientation part: its own ``R_g`` mode, no obstacles."""
+    return dataclasses.replace(options, rotation=options.orientation_rotation, obstacles=None)
 
 
 class CartesianRunner:
@@ -244,9 +201,9 @@ class CartesianRunner:
                 angle = rotation_angle(_checks.as_quaternion("actual_q", actual_q), own)
                 error2 += angle * angle
         saved = dict(self._pos.__dict__)
-        self._pos.step(dt, y, yd, None, None if c is None else c[:3], _stop_error2=error2)
+        self._pos._step(dt, y, yd, None, None if c is None else c[:3], error2)
         try:
-            self._ori.step(dt, q, omega, None, None if c is None else c[3:], _stop_error2=error2)
+            self._ori._step(dt, q, omega, None, None if c is None else c[3:], error2)
         except DMPError:
             # both parts step or neither
             self._pos.__dict__.update(saved)

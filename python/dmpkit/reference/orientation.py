@@ -202,19 +202,9 @@ class OrientationEngine(EngineBase):
         """``e_Q,0,d``, shape (3,); its norm exceeds π when the demo turns over half a turn."""
         return self._fitted().initial_error
 
-    def rollout(
-        self,
-        q_start,
-        q_goal,
-        dt,
-        tau=None,
-        duration=None,
-        rotation=None,
-        integrator="euler",
-        initial_velocity="zero",
-        branch="demo",
-    ):
-        """Integrate from ``q_start`` to ``q_goal`` on ``t_k = k dt``, ``k = 0..K`` (math.md §7).
+    def rollout(self, q_start, q_goal, options):
+        """Integrate from ``q_start`` to ``q_goal`` on ``t_k = k dt``, ``k = 0..K`` (math.md §7),
+        with the options of ``options`` (an ``ExecOptions``).
 
         Returns
         -------
@@ -227,28 +217,16 @@ class OrientationEngine(EngineBase):
         error : numpy.ndarray, shape (K+1, 3)
             ``e_Q``.
         """
-        runner = self.start(q_start, q_goal, tau, rotation, integrator, initial_velocity, branch)
-        dt = check_dt(dt)
-        duration = check_duration(duration)
+        runner = self._runner(q_start, q_goal, options, closed_loop=False)
+        dt = check_dt(options.dt)
+        duration = check_duration(options.duration)
         fit = self._fitted()
         k_steps = _checks.time_grid_size(fit.duration_demo, fit.tau_demo, dt, runner._tau, duration)
         _checks.stable_step(self.alpha_z, self.beta_z, runner._integrator, dt, runner._tau)
         _checks.output_memory(1, k_steps + 1, 13, 2)
         return _run(runner, dt, k_steps)
 
-    def rollout_batch(
-        self,
-        q_starts,
-        q_goals,
-        dt,
-        tau=None,
-        duration=None,
-        rotation=None,
-        integrator="euler",
-        initial_velocity="zero",
-        branch="demo",
-        weights=None,
-    ):
+    def rollout_batch(self, q_starts, q_goals, options, weights=None):
         """:meth:`rollout` for each of ``q_starts (B, 4)``, ``q_goals (B, 4)``, stacked; item
         ``b`` with the weights ``weights[b]`` when ``weights (B, N, 3)`` is given.
 
@@ -258,9 +236,9 @@ class OrientationEngine(EngineBase):
         q_goals = _checks.as_array("q_goals", q_goals, (q_starts.shape[0], 4))
         engines = self._weight_copies(weights, q_starts.shape[0])
         fit = self._fitted()
-        dt = check_dt(dt)
-        tau_v = check_tau(tau, fit.tau_demo)
-        dur = check_duration(duration)
+        dt = check_dt(options.dt)
+        tau_v = check_tau(options.tau, fit.tau_demo)
+        dur = check_duration(options.duration)
         k_steps = _checks.time_grid_size(fit.duration_demo, fit.tau_demo, dt, tau_v, dur)
         nb = q_starts.shape[0]
         _checks.output_memory(nb, k_steps + 1, 13, 2)
@@ -272,43 +250,32 @@ class OrientationEngine(EngineBase):
         error = np.empty_like(omega)
         for b in range(nb):
             t, quat[b], omega[b], omega_dot[b], ph, error[b] = engines[b].rollout(
-                q_starts[b],
-                q_goals[b],
-                dt,
-                tau,
-                duration,
-                rotation,
-                integrator,
-                initial_velocity,
-                branch,
+                q_starts[b], q_goals[b], options
             )
         return t, quat, omega, omega_dot, ph, error
 
-    def start(
-        self,
-        q_start,
-        q_goal,
-        tau=None,
-        rotation=None,
-        integrator="euler",
-        initial_velocity="zero",
-        branch="demo",
-        phase_stop=0.0,
-        goal_filter=None,
-    ) -> OrientationRunner:
-        """An :class:`OrientationRunner` at the math.md §7 start state."""
+    def start(self, q_start, q_goal, options) -> OrientationRunner:
+        """An :class:`OrientationRunner` at the math.md §7 start state, with the options of
+        ``options``."""
+        return self._runner(q_start, q_goal, options, closed_loop=True)
+
+    def _runner(self, q_start, q_goal, options, closed_loop: bool) -> OrientationRunner:
+        if options.obstacles is not None:
+            raise DMPError(
+                "obstacles: obstacle avoidance steers a position; an orientation DMP has none"
+            )
         fit = self._fitted()
         return OrientationRunner(
             self,
             q_start,
             q_goal,
-            check_tau(tau, fit.tau_demo),
-            rotation,
-            _checks.integrator(integrator),
-            _checks.initial_velocity(initial_velocity),
-            _checks.branch(branch),
-            phase_stop,
-            goal_filter,
+            check_tau(options.tau, fit.tau_demo),
+            options.rotation,
+            _checks.integrator(options.integrator),
+            _checks.initial_velocity(options.initial_velocity),
+            _checks.branch(options.branch),
+            options.phase_stop if closed_loop else 0.0,
+            options.goal_filter if closed_loop else None,
         )
 
 
@@ -378,12 +345,17 @@ class OrientationRunner:
             _checks.stable_step(eng.alpha_z, eng.beta_z, self._integrator, dt, self._tau)
             self._stable_dt = dt
 
-    def step(self, dt, q=None, omega=None, actual_q=None, coupling=None, _stop_error2=None):
+    def step(self, dt, q=None, omega=None, actual_q=None, coupling=None) -> None:
         """Advance the state by ``dt > 0`` with the selected integrator (math.md §7), in a
         closed loop when given (math.md §11): from the measured ``q`` (on the branch of ``e_Q``
         nearest the runner's) and ``omega``; with phase stopping by the angle to ``actual_q``;
         with ``coupling`` added to the error system's ``τż``; then the filtered goal turns
         toward the commanded one along the geodesic."""
+        self._step(dt, q, omega, actual_q, coupling, None)
+
+    def _step(self, dt, q, omega, actual_q, coupling, stop_error2) -> None:
+        """:meth:`step`; ``stop_error2`` (a Cartesian runner's squared error of both parts)
+        replaces the angle to ``actual_q`` in phase stopping when it is not None."""
         own_q = self.quat
         qm = None
         if q is not None:
@@ -400,8 +372,8 @@ class OrientationRunner:
         if w is not None and (qm is not None or not np.array_equal(w, self.omega)):
             z0 = fed_velocity(self._z, -(jl_inv(-e0) @ w), self._tau)
         alpha_x = self._alpha_x
-        if _stop_error2 is not None:
-            alpha_x = stopped_alpha_x(alpha_x, self._phase_stop, _stop_error2)
+        if stop_error2 is not None:
+            alpha_x = stopped_alpha_x(alpha_x, self._phase_stop, stop_error2)
         elif self._phase_stop > 0.0 and act is not None:
             angle = rotation_angle(act, own_q if qm is None else qm)
             alpha_x = stopped_alpha_x(alpha_x, self._phase_stop, angle * angle)
@@ -447,13 +419,11 @@ class OrientationRunner:
         s = 1.0 - math.exp(-self._goal_filter * dt / self._tau)
         return quat_mul(quat_exp(s * quat_log(p)), g)
 
-    def step_into(
-        self, dt, out, q=None, omega=None, actual_q=None, coupling=None, _stop_error2=None
-    ) -> None:
+    def step_into(self, dt, out, q=None, omega=None, actual_q=None, coupling=None) -> None:
         """:meth:`step`, then write ``quat (4), omega (3), omega_dot (3), phase (1)`` into
         ``out (11,)``."""
         check_out(out, 11)
-        self.step(dt, q, omega, actual_q, coupling, _stop_error2)
+        self.step(dt, q, omega, actual_q, coupling)
         out[0:4] = self.quat
         out[4:7] = self.omega
         out[7:10] = self.omega_dot

@@ -26,6 +26,7 @@ from ._engine import (
     check_out,
     check_tau,
     check_time,
+    obstacles_of,
     readonly,
     tau_demo_value,
 )
@@ -168,7 +169,7 @@ class PositionEngine(EngineBase):
         d = y.shape[1]
         if d < 1:
             raise DMPError(f"y: expected shape (T, D) with D >= 1, got {y.shape}")
-        _checks.fit_memory(n_samples, self.n_kernels, self.train, self.ridge)
+        _checks.fit_memory(n_samples, self.n_kernels, self.train, self.ridge, dims=d)
         duration = float(t[-1] - t[0])
         tau_d = tau_demo_value(tau_demo, duration)
         yd = gradient(y, t) if y_dot is None else _checks.as_array("y_dot", y_dot, (n_samples, d))
@@ -208,20 +209,9 @@ class PositionEngine(EngineBase):
         """``g_d``, shape (D,)."""
         return self._fitted().goal
 
-    def rollout(
-        self,
-        start,
-        goal,
-        dt,
-        tau=None,
-        duration=None,
-        rotation=None,
-        integrator="euler",
-        initial_velocity="zero",
-        obstacles=None,
-    ):
+    def rollout(self, start, goal, options):
         """Integrate from ``start`` to ``goal`` on the grid ``t_k = k dt``, ``k = 0..K`` (math.md
-        §7).
+        §7), with the options of ``options`` (an ``ExecOptions``).
 
         Returns
         -------
@@ -230,29 +220,16 @@ class PositionEngine(EngineBase):
             ``y_k``, ``z_k/τ``, ``r_k/τ²``.
         phase : numpy.ndarray, shape (K+1,)
         """
-        runner = self.start(
-            start, goal, tau, rotation, integrator, initial_velocity, obstacles=obstacles
-        )
-        dt = check_dt(dt)
-        duration = check_duration(duration)
+        runner = self._runner(start, goal, options, closed_loop=False)
+        dt = check_dt(options.dt)
+        duration = check_duration(options.duration)
         fit = self._fitted()
         k_steps = _checks.time_grid_size(fit.duration_demo, fit.tau_demo, dt, runner._tau, duration)
         _checks.stable_step(self.alpha_z, self.beta_z, runner._integrator, dt, runner._tau)
-        _checks.output_memory(1, k_steps + 1, 9, 2)
+        _checks.output_memory(1, k_steps + 1, 3 * runner.n_dims, 2)
         return _run(runner, dt, k_steps)
 
-    def rollout_batch(
-        self,
-        starts,
-        goals,
-        dt,
-        tau=None,
-        duration=None,
-        rotation=None,
-        integrator="euler",
-        initial_velocity="zero",
-        weights=None,
-    ):
+    def rollout_batch(self, starts, goals, options, weights=None):
         """:meth:`rollout` for each of ``starts (B, D)``, ``goals (B, D)``, stacked; item ``b``
         with the weights ``weights[b]`` when ``weights (B, N, D)`` is given.
 
@@ -263,47 +240,39 @@ class PositionEngine(EngineBase):
         d = starts.shape[1]
         engines = self._weight_copies(weights, starts.shape[0])
         fit = self._fitted()
-        dt = check_dt(dt)
-        tau_v = check_tau(tau, fit.tau_demo)
-        dur = check_duration(duration)
+        dt = check_dt(options.dt)
+        tau_v = check_tau(options.tau, fit.tau_demo)
+        dur = check_duration(options.duration)
         k_steps = _checks.time_grid_size(fit.duration_demo, fit.tau_demo, dt, tau_v, dur)
-        _checks.output_memory(starts.shape[0], k_steps + 1, 9, 2)
+        _checks.output_memory(starts.shape[0], k_steps + 1, 3 * d, 2)
         t = np.arange(k_steps + 1) * dt
         ph = fit_phase_grid(self.alpha_x, tau_v, dt, k_steps)
         pos = np.empty((starts.shape[0], k_steps + 1, d))
         vel = np.empty_like(pos)
         acc = np.empty_like(pos)
         for b in range(starts.shape[0]):
-            t, pos[b], vel[b], acc[b], ph = engines[b].rollout(
-                starts[b], goals[b], dt, tau, duration, rotation, integrator, initial_velocity
-            )
+            t, pos[b], vel[b], acc[b], ph = engines[b].rollout(starts[b], goals[b], options)
         return t, pos, vel, acc, ph
 
-    def start(
-        self,
-        start,
-        goal,
-        tau=None,
-        rotation=None,
-        integrator="euler",
-        initial_velocity="zero",
-        phase_stop=0.0,
-        goal_filter=None,
-        obstacles=None,
-    ) -> PositionRunner:
-        """A runner at the math.md §7 start state."""
+    def start(self, start, goal, options) -> PositionRunner:
+        """A runner at the math.md §7 start state, with the options of ``options``."""
+        return self._runner(start, goal, options, closed_loop=True)
+
+    def _runner(self, start, goal, options, closed_loop: bool) -> PositionRunner:
+        """A runner from ``start`` to ``goal``; a rollout's (``closed_loop=False``) takes the
+        obstacles of ``options`` but not a runner's phase stopping and goal filter."""
         fit = self._fitted()
         return self._runner_class(
             self,
             start,
             goal,
-            check_tau(tau, fit.tau_demo),
-            rotation,
-            _checks.integrator(integrator),
-            _checks.initial_velocity(initial_velocity),
-            phase_stop,
-            goal_filter,
-            obstacles,
+            check_tau(options.tau, fit.tau_demo),
+            options.rotation,
+            _checks.integrator(options.integrator),
+            _checks.initial_velocity(options.initial_velocity),
+            options.phase_stop if closed_loop else 0.0,
+            options.goal_filter if closed_loop else None,
+            obstacles_of(options),
         )
 
 
@@ -380,11 +349,16 @@ class PositionRunner:
             _checks.stable_step(eng.alpha_z, eng.beta_z, self._integrator, dt, self._tau)
             self._stable_dt = dt
 
-    def step(self, dt, y=None, yd=None, actual=None, coupling=None, _stop_error2=None) -> None:
+    def step(self, dt, y=None, yd=None, actual=None, coupling=None) -> None:
         """Advance the state by ``dt > 0`` with the selected integrator (math.md §7), in a
         closed loop when given (math.md §11): from the measured ``y``, ``yd``; with phase
         stopping driven by ``actual``; with ``coupling`` (and the obstacles') added to ``τż``,
         held over the step; then the filtered goal moves toward the commanded one."""
+        self._step(dt, y, yd, actual, coupling, None)
+
+    def _step(self, dt, y, yd, actual, coupling, stop_error2) -> None:
+        """:meth:`step`; ``stop_error2`` (a Cartesian runner's squared error of both parts)
+        replaces the error of ``actual`` in phase stopping when it is not None."""
         d = self.n_dims
         vecs = {}
         for name, val in (("y", y), ("yd", yd), ("actual", actual), ("coupling", coupling)):
@@ -401,8 +375,8 @@ class PositionRunner:
         if self._obstacles is not None:
             c = c + obstacle_coupling(y0, z0, self._obstacles)
         alpha_x = self._alpha_x
-        if _stop_error2 is not None:  # a Cartesian runner's error of both parts
-            alpha_x = stopped_alpha_x(alpha_x, self._phase_stop, _stop_error2)
+        if stop_error2 is not None:  # a Cartesian runner's error of both parts
+            alpha_x = stopped_alpha_x(alpha_x, self._phase_stop, stop_error2)
         elif self._phase_stop > 0.0 and vecs["actual"] is not None:
             err = vecs["actual"] - y0
             alpha_x = stopped_alpha_x(alpha_x, self._phase_stop, float(err @ err))

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from .. import metrics as m
-from ..plotting import COLORS, _pyplot
+from ..plotting import COLORS, DPI, pyplot
 from ..quaternion import quat_conj, quat_mul
 from ..scenarios import SCENARIOS, Demonstration, Outcome
 from . import evidence as ev
@@ -25,8 +25,6 @@ __all__ = [
     "save_study_figures",
     "study_figure",
 ]
-
-_DPI = 90
 
 
 def joint_speed_figure(name: str, outcomes: dict[str, Outcome], path: Path) -> Path | None:
@@ -56,7 +54,7 @@ def joint_speed_figure(name: str, outcomes: dict[str, Outcome], path: Path) -> P
     if starts.shape[0] == 0:
         return None
     robot = KukaLWR4(base=base, tool=s.tool)
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(8.0, 3.4))
     for f, o in outcomes.items():
         if o.execution is None:
@@ -73,7 +71,7 @@ def joint_speed_figure(name: str, outcomes: dict[str, Outcome], path: Path) -> P
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=_DPI)
+    fig.savefig(path, dpi=DPI)
     plt.close(fig)
     return path
 
@@ -96,7 +94,7 @@ def pour_figure(outcomes: dict[str, Outcome], path: Path) -> Path:
     """
     s = SCENARIOS["pouring"]
     g = ev.pour_geometry(s)
-    plt = _pyplot()
+    plt = pyplot()
     fig = plt.figure(figsize=(11.0, 4.2))
     ax = fig.add_subplot(1, 2, 1)
     ax3 = fig.add_subplot(1, 2, 2, projection="3d")
@@ -128,7 +126,7 @@ def pour_figure(outcomes: dict[str, Outcome], path: Path) -> Path:
     ax3.set_title("the bottle mouth's path and the glass", fontsize=10)
     ax3.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=_DPI)
+    fig.savefig(path, dpi=DPI)
     plt.close(fig)
     return path
 
@@ -151,7 +149,7 @@ def r_figure(demo: Demonstration, outcomes: dict[str, Outcome], path: Path) -> P
     Path
         ``path``, written.
     """
-    plt = _pyplot()
+    plt = pyplot()
     shown = {"demo": demo.pos, **{f: o.execution.pos for f, o in outcomes.items() if o.execution}}
     fig, axes = plt.subplots(1, len(shown), figsize=(3.2 * len(shown), 3.4))
     for ax, (label, pos) in zip(np.atleast_1d(axes), shown.items()):
@@ -174,7 +172,7 @@ def r_figure(demo: Demonstration, outcomes: dict[str, Outcome], path: Path) -> P
         ax.set_yticks([])
     fig.suptitle('"R" in its own plane; dots: where the stroke returns to itself', fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, dpi=_DPI)
+    fig.savefig(path, dpi=DPI)
     plt.close(fig)
     return path
 
@@ -202,7 +200,7 @@ def reach_figure(name: str, outcomes: dict[str, Outcome], path: Path) -> Path:
 
     s = SCENARIOS[name]
     shoulder = robot_placement(s)[0] + np.array([0.0, 0.0, LWR4_D[0]])
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(8.0, 3.2))
     radius = None
     for f, o in outcomes.items():
@@ -218,7 +216,7 @@ def reach_figure(name: str, outcomes: dict[str, Outcome], path: Path) -> Path:
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=_DPI)
+    fig.savefig(path, dpi=DPI)
     plt.close(fig)
     return path
 
@@ -239,7 +237,7 @@ def study_figure(study: Any, path: Path) -> Path:
         ``path``, written.
     """
     keys = ("shape_distortion", "peak_speed_ratio", "feasible_starts")
-    plt = _pyplot()
+    plt = pyplot()
     names = list(study.metrics)
     fig, axes = plt.subplots(len(keys), len(names), figsize=(3.4 * len(names), 2.6 * len(keys)))
     for i, key in enumerate(keys):
@@ -258,7 +256,7 @@ def study_figure(study: Any, path: Path) -> Path:
             ax.grid(alpha=0.3)
     fig.suptitle(f"study over {study.n} generated demonstrations per scenario", fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, dpi=_DPI)
+    fig.savefig(path, dpi=DPI)
     plt.close(fig)
     return path
 

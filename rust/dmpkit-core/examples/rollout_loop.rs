@@ -29,7 +29,7 @@ fn main() {
     for i in 0..200 {
         let g = [0.4, 0.05 + 1e-3 * i as f64, 0.7];
         let tr = dmp
-            .rollout(&[-0.1, 0.0, 0.05], &g, 0.002, None, &ExecOptions::default())
+            .rollout(&[-0.1, 0.0, 0.05], &g, &ExecOptions::default())
             .expect("rollout");
         sum += tr.pos[tr.pos.len() - 1];
     }

@@ -86,7 +86,7 @@ impl Accumulate for Record<'_> {
 /// values of [`Basis::forcing_into`] bit for bit (the same activations, summed in the same
 /// order).
 #[derive(Clone, Debug, Default)]
-pub struct ActivationPlan {
+pub(crate) struct ActivationPlan {
     /// Evaluation `e` owns `entries[offsets[e]..offsets[e + 1]]`.
     offsets: Vec<usize>,
     /// `(kernel, Ψ̃_i)` in walk order.
@@ -96,19 +96,9 @@ pub struct ActivationPlan {
 }
 
 impl ActivationPlan {
-    /// Number of evaluations recorded.
-    pub fn len(&self) -> usize {
-        self.scale.len()
-    }
-
-    /// Whether nothing was recorded.
-    pub fn is_empty(&self) -> bool {
-        self.scale.is_empty()
-    }
-
     /// `F(x)` of evaluation `e` for `weights` into `out`.
     #[inline]
-    pub fn forcing_into<D: Dim>(&self, e: usize, weights: &Columns<D>, out: &mut Vector<D>)
+    pub(crate) fn forcing_into<D: Dim>(&self, e: usize, weights: &Columns<D>, out: &mut Vector<D>)
     where
         DefaultAllocator: Alloc<D>,
     {
@@ -149,7 +139,7 @@ impl ActivationPlan {
 
 /// `−ln(KERNEL_NEGLIGIBLE)`: a kernel whose exponent exceeds the smallest one by more than this
 /// has `Ψ̃_i < 1e-16` and may be skipped (math.md §2).
-fn negligible_exponent() -> f64 {
+pub(crate) fn negligible_exponent() -> f64 {
     -KERNEL_NEGLIGIBLE.ln()
 }
 
@@ -395,7 +385,7 @@ impl Basis {
     ///
     /// # Errors
     /// `TooLarge` / `OutOfMemory` when the buffers do not fit the memory limit.
-    pub fn plan(
+    pub(crate) fn plan(
         &self,
         phases: impl ExactSizeIterator<Item = f64>,
         mut hint: usize,

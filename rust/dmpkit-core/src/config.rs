@@ -1,19 +1,11 @@
-//! The parameters of a DMP (math.md §2, 3, 6), built and checked once, and the checks of the
-//! arguments every model shares (time stamps, curves, points).
+//! The parameters of a DMP (math.md §2, 3, 6), built and checked once.
 
-use crate::constants::{MAX_KERNELS, MIN_STEP_REL};
-use crate::error::{show, DmpError, Result};
-use crate::formulation::Formulation;
-use crate::options::TrainMethod;
-
-/// DMP gains shared by every formulation.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Gains {
-    /// α_z > 0.
-    pub alpha_z: f64,
-    /// β_z > 0.
-    pub beta_z: f64,
-}
+use crate::checks::check_positive;
+use crate::constants::MAX_KERNELS;
+use crate::display::show;
+use crate::error::{DmpError, Result};
+use crate::gains::Gains;
+use crate::named::{Formulation, TrainMethod};
 
 /// Parameters of a DMP, checked when built (math.md §2, 3, 6). Build one with
 /// [`DmpConfig::builder`]; [`DmpConfig::default`] holds the defaults of the Python API.
@@ -98,7 +90,7 @@ impl DmpConfig {
         if !(2..=MAX_KERNELS).contains(&self.n_kernels) {
             return Err(DmpError::InvalidParameter {
                 name: "n_kernels",
-                requirement: "an integer in [2, 1000000]",
+                requirement: MAX_KERNELS_TEXT,
                 value: self.n_kernels.to_string(),
             });
         }
@@ -176,156 +168,32 @@ impl DmpConfigBuilder {
     }
 }
 
-/// Checks that `v` is a finite number > 0 (dt, τ, durations, gains).
-pub fn check_positive(name: &'static str, v: f64) -> Result<()> {
-    if v.is_finite() && v > 0.0 {
-        Ok(())
-    } else {
-        Err(DmpError::InvalidParameter {
-            name,
-            requirement: "a finite number > 0",
-            value: show(v),
-        })
-    }
-}
-
-/// Checks a demonstration time vector: ≥ 3 finite, strictly increasing samples (math.md §6), and
-/// no step below `MIN_STEP_REL` times the median step (a near-duplicate stamp: the numerical
-/// derivatives over it would amplify the position noise by the inverse ratio).
-pub fn check_times(t: &[f64]) -> Result<()> {
-    if t.len() < 3 {
-        return Err(DmpError::InvalidInput {
-            name: "t",
-            reason: format!(
-                "a demonstration needs at least 3 samples (second-order derivatives), got {}",
-                t.len()
-            ),
-        });
-    }
-    if let Some(k) = t.iter().position(|v| !v.is_finite()) {
-        return Err(DmpError::InvalidInput {
-            name: "t",
-            reason: format!("t[{k}] = {} is not finite", show(t[k])),
-        });
-    }
-    if let Some(k) = t.windows(2).position(|w| w[1] <= w[0]) {
-        return Err(DmpError::InvalidInput {
-            name: "t",
-            reason: format!(
-                "time stamps must be strictly increasing, but t[{}] = {} <= t[{k}] = {}",
-                k + 1,
-                show(t[k + 1]),
-                show(t[k])
-            ),
-        });
-    }
-    // the median is at most the longest step: when no step is below MIN_STEP_REL times the
-    // longest, none is below that fraction of the median, and the median (a sort) is not needed
-    let (shortest, longest) = t.windows(2).fold((f64::INFINITY, 0.0f64), |(lo, hi), w| {
-        let d = w[1] - w[0];
-        (lo.min(d), hi.max(d))
-    });
-    if shortest >= MIN_STEP_REL * longest {
-        return Ok(());
-    }
-    let mut steps: Vec<f64> = crate::memory::with_capacity(t.len() - 1)?;
-    steps.extend(t.windows(2).map(|w| w[1] - w[0]));
-    let median = median(&mut steps);
-    if let Some(k) = t
-        .windows(2)
-        .position(|w| w[1] - w[0] < MIN_STEP_REL * median)
-    {
-        return Err(DmpError::InvalidInput {
-            name: "t",
-            reason: format!(
-                "t[{}] - t[{k}] = {} s is less than {} of the median step {} s: a duplicated \
-                 or mistimed sample (its numerical derivatives would be meaningless); drop \
-                 sample {} or resample the demonstration",
-                k + 1,
-                show(t[k + 1] - t[k]),
-                show(MIN_STEP_REL),
-                show(median),
-                k + 1
-            ),
-        });
-    }
-    Ok(())
-}
-
-/// The median as `numpy.median` defines it (the mean of the two middle values for an even
-/// count); reorders `v`. `v` is not empty.
-fn median(v: &mut [f64]) -> f64 {
-    let n = v.len();
-    let cmp = |a: &f64, b: &f64| a.total_cmp(b);
-    let (_, &mut hi, _) = v.select_nth_unstable_by(n / 2, cmp);
-    if n % 2 == 1 {
-        return hi;
-    }
-    let lo = v[..n / 2].iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    0.5 * (lo + hi)
-}
-
-/// Checks a sampled curve: `n` finite samples of `dim` values, row-major (`n × dim`).
-pub fn check_curve(v: &[f64], n: usize, dim: usize, name: &'static str) -> Result<()> {
-    if v.len() != n * dim {
-        return Err(DmpError::InvalidInput {
-            name,
-            reason: format!(
-                "expected {n} samples of {dim} values (one per time stamp), got {} values",
-                v.len()
-            ),
-        });
-    }
-    if let Some(i) = v.iter().position(|c| !c.is_finite()) {
-        let k = i / dim.max(1);
-        let sample: Vec<String> = v[k * dim..(k + 1) * dim].iter().map(|c| show(*c)).collect();
-        return Err(DmpError::InvalidInput {
-            name,
-            reason: format!("sample {k} is not finite: [{}]", sample.join(", ")),
-        });
-    }
-    Ok(())
-}
-
-/// Checks that a start, goal or normal has `dim` finite values.
-pub fn check_point(v: &[f64], dim: usize, name: &'static str) -> Result<()> {
-    if v.len() != dim {
-        return Err(DmpError::InvalidInput {
-            name,
-            reason: format!(
-                "expected shape ({dim},) (the model's dimension), got ({},)",
-                v.len()
-            ),
-        });
-    }
-    if v.iter().all(|c| c.is_finite()) {
-        Ok(())
-    } else {
-        let shown: Vec<String> = v.iter().map(|c| show(*c)).collect();
-        Err(DmpError::InvalidInput {
-            name,
-            reason: format!("must be finite, got [{}]", shown.join(", ")),
-        })
-    }
-}
+/// The admissible kernel counts, as messages write them (`MAX_KERNELS` in words).
+const MAX_KERNELS_TEXT: &str = "an integer in [2, 1000000]";
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
-    fn median_is_numpys() {
-        assert_eq!(median(&mut [3.0, 1.0, 2.0, 10.0]), 2.5);
-        assert_eq!(median(&mut [3.0, 1.0, 2.0]), 2.0);
-    }
-
-    #[test]
     fn builder_checks_every_parameter() {
         assert!(DmpConfig::builder().n_kernels(1).build().is_err());
+        assert!(DmpConfig::builder()
+            .n_kernels(MAX_KERNELS + 1)
+            .build()
+            .is_err());
         assert!(DmpConfig::builder().gains(-1.0, 1.0).build().is_err());
         assert!(DmpConfig::builder().gains(1e200, 1e200).build().is_err());
         assert!(DmpConfig::builder().ridge(f64::NAN).build().is_err());
         assert!(DmpConfig::builder().kernel_width(0.0).build().is_err());
         assert_eq!(DmpConfig::builder().build().unwrap(), DmpConfig::default());
+    }
+
+    #[test]
+    fn the_kernel_limit_is_spelled_from_the_constant() {
+        assert_eq!(
+            MAX_KERNELS_TEXT,
+            format!("an integer in [2, {MAX_KERNELS}]")
+        );
     }
 }

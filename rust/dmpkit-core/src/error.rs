@@ -1,10 +1,17 @@
 //! The one error type of the core. Every variant carries what was wrong and what to do; the
-//! binding crate maps all of them to `dmpkit.DMPError` (a `ValueError`).
+//! binding crate maps all of them to `dmpkit.DMPError` (a `ValueError`), except
+//! [`DmpError::OutOfMemory`] (`MemoryError`) and [`DmpError::Interrupted`] (`KeyboardInterrupt`).
 
 use thiserror::Error;
 
+use crate::display::show_bytes;
+use crate::named::{Formulation, UnknownName};
+
 /// Everything that can go wrong on user input. No public function of the core panics instead.
+///
+/// New variants may be added: match with a wildcard arm.
 #[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
 pub enum DmpError {
     /// A scalar parameter outside its admissible range.
     #[error("{name} must be {requirement}, got {value}")]
@@ -40,12 +47,31 @@ pub enum DmpError {
         /// The kind of model.
         what: &'static str,
     },
-    /// A demonstration the chosen formulation cannot encode (math.md §6).
+    /// A demonstration the chosen formulation cannot encode (math.md §6, paper section III):
+    /// `original` with a start and goal sharing a coordinate, `global` with a demonstration
+    /// that ends where it starts.
+    #[error("{reason}")]
+    NotEncodable {
+        /// The formulation that refuses it.
+        formulation: Formulation,
+        /// The coordinate at fault (`original`), if one is.
+        coordinate: Option<usize>,
+        /// What was wrong and what to do.
+        reason: String,
+    },
+    /// A fit that cannot produce usable weights whatever the formulation: derivatives or
+    /// weights that overflow, kernels too narrow to represent, a least-squares solve that fails.
     #[error("{0}")]
-    NotEncodable(String),
-    /// An execution the chosen formulation cannot perform (math.md §7).
-    #[error("{0}")]
-    DegenerateExecution(String),
+    TrainingFailed(String),
+    /// An execution the chosen formulation cannot perform (math.md §7): `global` with a goal
+    /// equal to its start.
+    #[error("{reason}")]
+    DegenerateExecution {
+        /// The formulation that refuses it.
+        formulation: Formulation,
+        /// What was wrong and what to do.
+        reason: String,
+    },
     /// A rotation specification that cannot give R_g (math.md §5).
     #[error("rotation: {0}")]
     InvalidRotation(String),
@@ -80,38 +106,13 @@ pub enum DmpError {
     NotFinite(String),
 }
 
-/// `1234567890` bytes as "1.23 GB (1234567890 bytes)".
-pub fn show_bytes(b: u128) -> String {
-    let f = b as f64;
-    let (v, unit) = if f >= 1e12 {
-        (f / 1e12, "TB")
-    } else if f >= 1e9 {
-        (f / 1e9, "GB")
-    } else if f >= 1e6 {
-        (f / 1e6, "MB")
-    } else if f >= 1e3 {
-        (f / 1e3, "kB")
-    } else {
-        return format!("{b} bytes");
-    };
-    format!("{v:.2} {unit} ({b} bytes)")
-}
-
-/// A float in a message: shortest round-trip digits, with an exponent for very large or small
-/// magnitudes (`1e308`, not 309 digits), like Python's `repr`.
-pub fn show(v: f64) -> String {
-    format!("{v:?}")
-}
-
-/// User text echoed in a message, cut to `SHOWN_CHARS` characters.
-pub fn show_text(s: &str) -> String {
-    const SHOWN_CHARS: usize = 80;
-    let n = s.chars().count();
-    if n <= SHOWN_CHARS {
-        format!("{s:?}")
-    } else {
-        let head: String = s.chars().take(SHOWN_CHARS).collect();
-        format!("{head:?}... ({n} characters)")
+impl From<UnknownName> for DmpError {
+    fn from(e: UnknownName) -> Self {
+        DmpError::UnknownOption {
+            name: e.option,
+            allowed: e.allowed,
+            value: e.value,
+        }
     }
 }
 

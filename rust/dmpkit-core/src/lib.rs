@@ -27,52 +27,65 @@
 //!     .build()?;
 //! let mut dmp = PositionDmp::new(cfg);
 //! dmp.fit(&t, &y, None, None, None)?;
-//! let traj = dmp.rollout(&[0.0, 0.0, 0.0], &[0.0, 2.0, 1.0], 0.002, None,
-//! &ExecOptions::default())?;
+//! let traj = dmp.rollout(&[0.0, 0.0, 0.0], &[0.0, 2.0, 1.0], &ExecOptions::default())?;
 //! assert_eq!(traj.t.len(), 501);
 //! # Ok::<(), dmpkit_core::DmpError>(())
 //! ```
-#![warn(missing_docs)]
+#![warn(missing_docs, unnameable_types)]
 
-mod basis;
-mod cartesian;
-mod clik;
-mod closed_loop;
-mod config;
-pub mod constants;
+// Modules from the leaves up: each imports only modules listed before it (a test walks the
+// imports and fails on a cycle).
+mod display;
+mod named;
 mod error;
-mod execution;
-mod fastexp;
-mod formulation;
-pub mod interrupt;
-mod least_squares;
+pub mod constants;
 mod linalg;
+mod fastexp;
 pub mod memory;
-mod model_file;
-mod options;
-mod orientation;
+pub mod interrupt;
 mod parallel;
-mod point;
-mod rotation;
-mod semi_normal;
+mod checks;
+mod gains;
+mod obstacles;
 mod so3;
+mod rotation;
+mod basis;
+mod banded;
+mod semi_normal;
+mod least_squares;
+mod train;
+mod options;
+mod config;
+mod formulation;
 mod stability;
 mod system;
-mod train;
+mod execution;
+mod closed_loop;
+mod point;
+mod orientation;
+mod cartesian;
+mod model_file;
+mod clik;
 
 pub use basis::{decay_phase, phase_decay, Basis};
 pub use cartesian::{CartesianDmp, CartesianFeedback, CartesianRunner};
+pub use checks::{check_curve, check_point, check_positive, check_times};
 pub use clik::{track as clik_track, ClikGains, ClikTrack, DhArm, PoseReference};
-pub use closed_loop::{Feedback, Obstacles};
-pub use config::{DmpConfig, DmpConfigBuilder, Gains};
+pub use closed_loop::Feedback;
+pub use config::{DmpConfig, DmpConfigBuilder};
+pub use display::{show, show_all, show_bytes, show_text};
 pub use error::{DmpError, Result};
 pub use execution::step_count;
-pub use formulation::Formulation;
-pub use linalg::{Dim, Dyn, U3};
+pub use formulation::Quantity;
+pub use gains::Gains;
+pub use linalg::{Alloc, DefaultAllocator, Dim, Dyn, U3};
 pub use model_file::{
-    from_doc, from_json, to_doc, to_json, Model, ModelDoc, PartDoc, FORMAT_NAME, FORMAT_VERSION,
+    from_doc, from_json, to_doc, to_json, Model, ModelDoc, ParamsDoc, PartDoc, FORMAT_NAME,
+    FORMAT_VERSION,
 };
-pub use options::{Branch, ExecOptions, InitialVelocity, Integrator, TrainMethod};
+pub use named::{Branch, Formulation, InitialVelocity, Integrator, TrainMethod, UnknownName};
+pub use obstacles::{check_phase_stop, Obstacles};
+pub use options::{ExecOptions, DEFAULT_DT};
 pub use orientation::{OrientationDmp, OrientationFit, OrientationRunner, OrientationTrajectory};
 pub use point::{
     Dmp, DynDmp, PointFit, PositionDmp, PositionFit, PositionRunner, PositionTrajectory, Runner,
@@ -80,4 +93,4 @@ pub use point::{
 };
 pub use rotation::{demo_plane_normal, free_rotation_nd, scaling_rotation, RotationSpec};
 pub use so3::{angular_velocity, jl, jl_inv, quat_exp, quat_log, rodrigues, Quat};
-pub use system::Trained;
+pub use system::FittedSystem;

@@ -11,14 +11,15 @@ use nalgebra::{Dim, Dyn, Vector3, U3};
 use crate::basis::Basis;
 use crate::cartesian::CartesianDmp;
 use crate::config::DmpConfig;
-use crate::error::{show, show_text, DmpError, Result};
-use crate::formulation::Formulation;
-use crate::linalg::{columns_from, vector_from, Alloc, DefaultAllocator};
-use crate::options::TrainMethod;
+use crate::display::{show, show_text};
+use crate::error::{DmpError, Result};
+use crate::formulation::{Formulation, Quantity};
+use crate::linalg::{columns_from, vector_from, Alloc, DefaultAllocator, Vector};
+use crate::named::TrainMethod;
 use crate::orientation::{OrientationDmp, OrientationFit};
 use crate::point::{Dmp, DynDmp, PointFit, PositionDmp};
 use crate::so3::Quat;
-use crate::system::{overflowing_weight_column, Trained};
+use crate::system::{overflowing_weight_column, FittedSystem};
 
 /// The `format` field of every model file.
 pub const FORMAT_NAME: &str = "dmpkit-model";
@@ -137,7 +138,7 @@ fn params_doc(c: &DmpConfig) -> ParamsDoc {
 }
 
 fn part_doc<D: Dim>(
-    s: &Trained<D>,
+    s: &FittedSystem<D>,
     start: Vec<f64>,
     goal: Vec<f64>,
     e0: Option<Vector3<f64>>,
@@ -257,11 +258,21 @@ fn sized<'a>(v: &'a [f64], n: usize, what: &str) -> Result<&'a [f64]> {
     Ok(v)
 }
 
-fn trained<D: Dim>(cfg: &DmpConfig, p: &PartDoc, d: D, what: &str) -> Result<Trained<D>>
+/// The fitted system a part describes, checked; `quantity` and the demonstration's
+/// start-to-goal vector `delta` come from the part's start and goal (orientation: its initial
+/// error).
+fn fitted_system<D: Dim>(
+    cfg: &DmpConfig,
+    p: &PartDoc,
+    what: &str,
+    quantity: Quantity,
+    delta: Vector<D>,
+) -> Result<FittedSystem<D>>
 where
     DefaultAllocator: Alloc<D>,
 {
     let n = cfg.n_kernels;
+    let d = delta.shape_generic().0;
     if p.weights.len() != n || p.centers.len() != n || p.widths.len() != n {
         return Err(corrupt(format!(
             "{what}: params.n_kernels = {n} but weights/centers/widths have {}/{}/{} entries",
@@ -349,8 +360,10 @@ where
         d.value(),
         &format!("{what}.initial_velocity"),
     )?;
-    Ok(Trained {
+    Ok(FittedSystem {
         formulation: cfg.formulation,
+        quantity,
+        demo_delta: delta,
         basis: Basis {
             centers: p.centers.clone(),
             widths: p.widths.clone(),
@@ -383,12 +396,14 @@ fn point_fit<D: Dim>(cfg: &DmpConfig, p: &PartDoc, d: D, what: &str) -> Result<P
 where
     DefaultAllocator: Alloc<D>,
 {
-    let start = sized(&p.start, d.value(), &format!("{what}.start"))?;
-    let goal = sized(&p.goal, d.value(), &format!("{what}.goal"))?;
+    let start = vector_from(d, sized(&p.start, d.value(), &format!("{what}.start"))?);
+    let goal = vector_from(d, sized(&p.goal, d.value(), &format!("{what}.goal"))?);
+    let delta = &goal - &start;
+    let quantity = crate::point::quantity::<D>();
     Ok(PointFit {
-        sys: Arc::new(trained(cfg, p, d, what)?),
-        start: vector_from(d, start),
-        goal: vector_from(d, goal),
+        sys: Arc::new(fitted_system(cfg, p, what, quantity, delta)?),
+        start,
+        goal,
     })
 }
 
@@ -397,8 +412,15 @@ fn orientation_fit(cfg: &DmpConfig, p: &PartDoc) -> Result<OrientationFit> {
         .initial_error
         .ok_or_else(|| corrupt("orientation.initial_error is missing".into()))?;
     finite(&e0, "orientation.initial_error")?;
+    let delta = Vector3::from(e0);
     Ok(OrientationFit {
-        sys: Arc::new(trained(cfg, p, U3, "orientation")?),
+        sys: Arc::new(fitted_system(
+            cfg,
+            p,
+            "orientation",
+            Quantity::Orientation,
+            delta,
+        )?),
         start: stored_unit(&p.start, "orientation.start")?,
         goal: stored_unit(&p.goal, "orientation.goal")?,
         initial_error: Vector3::from(e0),
@@ -599,12 +621,13 @@ mod tests {
         };
         let (s, g) = ([0.1, 0.2, 0.3], [1.0, -0.5, 0.2]);
         let (a, b) = ([1.0, 0.0, 0.0, 0.0], [0.8, 0.0, 0.6, 0.0]);
-        let o = ExecOptions::default();
+        let o = ExecOptions {
+            dt: 0.004,
+            ..ExecOptions::default()
+        };
         assert_eq!(
-            c.rollout(&s, &g, a, b, 0.004, None, &o, &o.rotation)
-                .unwrap(),
-            back.rollout(&s, &g, a, b, 0.004, None, &o, &o.rotation)
-                .unwrap()
+            c.rollout(&s, &g, a, b, &o).unwrap(),
+            back.rollout(&s, &g, a, b, &o).unwrap()
         );
     }
 

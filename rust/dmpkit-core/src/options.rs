@@ -1,94 +1,46 @@
-//! The named options of the API (spelled as the Python API spells them) and the options of one
-//! execution.
+//! The options of one execution: one value, built once by the caller and passed whole to a
+//! rollout, a batch or a runner's start (math.md §5, 7, 11).
+//!
+//! Adding an option: a field here (with its default and check), its use in the execution, and
+//! the same option in the Python `dmpkit.options.ExecOptions` and the NumPy reference
+//! (ARCHITECTURE.md, "Adding an execution option").
 
-use crate::error::Result;
+use std::sync::Arc;
+
+use crate::checks::check_positive;
+use crate::error::{DmpError, Result};
+use crate::named::{Branch, InitialVelocity, Integrator};
+use crate::obstacles::{check_phase_stop, Obstacles};
 use crate::rotation::RotationSpec;
 
-/// An enum whose variants have one spelling each, parsed from and printed to the Python API.
-macro_rules! string_enum {
-    ($(#[$m:meta])* $name:ident, $what:literal, { $($(#[$vm:meta])* $var:ident => $s:literal),+ $(,)? }) => {
-        $(#[$m])*
-        #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-        pub enum $name { $($(#[$vm])* $var),+ }
+/// The step a rollout samples at when none is given (s), as in the Python API.
+pub const DEFAULT_DT: f64 = 0.002;
 
-        impl $name {
-            /// Every accepted spelling, in order.
-            pub const NAMES: &'static [&'static str] = &[$($s),+];
-
-            /// The option's spelling.
-            pub fn name(self) -> &'static str {
-                match self { $($name::$var => $s),+ }
-            }
-
-            /// Parses the spelling used by the Python API.
-            ///
-            /// # Errors
-            /// [`DmpError::UnknownOption`](crate::DmpError::UnknownOption) naming the accepted
-            /// spellings.
-            pub fn parse(s: &str) -> crate::Result<Self> {
-                match s {
-                    $($s => Ok($name::$var),)+
-                    _ => Err(crate::DmpError::UnknownOption {
-                        name: $what,
-                        allowed: concat!($("'", $s, "' "),+),
-                        value: crate::error::show_text(s),
-                    }),
-                }
-            }
-        }
-    };
-}
-pub(crate) use string_enum;
-
-string_enum!(
-    /// How weights are computed (math.md §6).
-    TrainMethod, "train", {
-        /// Locally weighted regression, per kernel (the paper's).
-        Lwr => "lwr",
-        /// Least squares over the normalised basis, optional ridge.
-        Ls => "ls",
-    }
-);
-
-string_enum!(
-    /// Time integration of `(y, z)` (math.md §7).
-    Integrator, "integrator", {
-        /// Forward Euler.
-        Euler => "euler",
-        /// Classic fourth-order Runge–Kutta with the phase exact at the stage times.
-        Rk4 => "rk4",
-    }
-);
-
-string_enum!(
-    /// Which way an orientation execution turns (math.md §7).
-    Branch, "branch", {
-        /// Short way when the demo turned at most half a turn, long way otherwise.
-        Demo => "demo",
-        /// Always the shortest rotation.
-        Short => "short",
-        /// Always the long way round.
-        Long => "long",
-    }
-);
-
-string_enum!(
-    /// The initial scaled velocity `z₀` (math.md §7).
-    InitialVelocity, "initial_velocity", {
-        /// `z₀ = 0`.
-        Zero => "zero",
-        /// The demo's initial velocity mapped by the formulation, `z₀ = M τ_d ẏ_d(t₀)`.
-        Demo => "demo",
-    }
-);
-
-/// Options of one execution (math.md §5, 7).
+/// Options of one execution (math.md §5, 7, 11). Rollouts read every field; a runner is stepped
+/// with the caller's `dt` and ignores `dt` and `duration`.
+///
+/// ```
+/// use dmpkit_core::{ExecOptions, Integrator};
+/// let opts = ExecOptions {
+///     dt: 0.001,
+///     integrator: Integrator::Rk4,
+///     ..ExecOptions::default()
+/// };
+/// assert_eq!(opts.tau, None); // the demonstration's τ_d
+/// ```
 #[derive(Clone, Debug, PartialEq)]
 pub struct ExecOptions {
     /// Temporal scaling τ; `None` is the demo's τ_d.
     pub tau: Option<f64>,
-    /// How `R_g` is chosen (used by `global` only).
+    /// Integration step and sample spacing of a rollout (s), > 0.
+    pub dt: f64,
+    /// Length of a rollout (s); `None` is the demonstration's duration scaled by `τ/τ_d`.
+    pub duration: Option<f64>,
+    /// How `R_g` is chosen (used by `global` only); the position's for a Cartesian model.
     pub rotation: RotationSpec,
+    /// A Cartesian model's orientation part: how its `R_g` is chosen (math.md §5, in
+    /// rotation-vector space). Point and orientation models ignore it.
+    pub orientation_rotation: RotationSpec,
     /// Euler or RK4.
     pub integrator: Integrator,
     /// The `z₀` rule.
@@ -100,14 +52,17 @@ pub struct ExecOptions {
     /// Goal filter gain `α_g > 0` of a runner (math.md §11; `None`: a goal change acts at once).
     pub goal_filter: Option<f64>,
     /// Point obstacles avoided by the position (3-D only; runners and rollouts).
-    pub obstacles: Option<std::sync::Arc<crate::closed_loop::Obstacles>>,
+    pub obstacles: Option<Arc<Obstacles>>,
 }
 
 impl Default for ExecOptions {
     fn default() -> Self {
         ExecOptions {
             tau: None,
+            dt: DEFAULT_DT,
+            duration: None,
             rotation: RotationSpec::Free,
+            orientation_rotation: RotationSpec::Free,
             integrator: Integrator::Euler,
             initial_velocity: InitialVelocity::Zero,
             branch: Branch::Demo,
@@ -122,27 +77,85 @@ impl ExecOptions {
     /// `tau`, checked (> 0 and finite), or `tau_demo` when unset.
     pub(crate) fn tau_or(&self, tau_demo: f64) -> Result<f64> {
         let tau = self.tau.unwrap_or(tau_demo);
-        crate::config::check_positive("tau", tau)?;
+        check_positive("tau", tau)?;
         Ok(tau)
     }
 
     /// The closed-loop options checked (math.md §11): `phase_stop ≥ 0`, `goal_filter > 0`,
-    /// obstacles only for a 3-D position (`dims`).
-    pub(crate) fn check_loop(&self, dims: usize) -> Result<()> {
-        crate::closed_loop::check_phase_stop(self.phase_stop)?;
+    /// obstacles only for a 3-D position (`dims`; `None`: a system without a position).
+    pub(crate) fn check_loop(&self, dims: Option<usize>) -> Result<()> {
+        check_phase_stop(self.phase_stop)?;
         if let Some(a) = self.goal_filter {
-            crate::config::check_positive("goal_filter", a)?;
+            check_positive("goal_filter", a)?;
         }
-        if self.obstacles.is_some() && dims != 3 {
-            return Err(crate::error::DmpError::InvalidInput {
+        if self.obstacles.is_none() {
+            return Ok(());
+        }
+        match dims {
+            Some(3) => Ok(()),
+            Some(d) => Err(DmpError::InvalidInput {
                 name: "obstacles",
                 reason: format!(
-                    "obstacle avoidance steers a 3-D position; this model has {dims} \
-                     dimension{}",
-                    if dims == 1 { "" } else { "s" }
+                    "obstacle avoidance steers a 3-D position; this model has {d} dimension{}",
+                    if d == 1 { "" } else { "s" }
                 ),
-            });
+            }),
+            None => Err(DmpError::InvalidInput {
+                name: "obstacles",
+                reason: "obstacle avoidance steers a position; an orientation DMP has none".into(),
+            }),
         }
-        Ok(())
+    }
+
+    /// The options of a Cartesian model's orientation part: its own `R_g` mode, no obstacles
+    /// (they steer the position).
+    pub(crate) fn orientation_part(&self) -> ExecOptions {
+        ExecOptions {
+            rotation: self.orientation_rotation.clone(),
+            obstacles: None,
+            ..self.clone()
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn loop_options_are_checked() {
+        let o = ExecOptions {
+            phase_stop: -1.0,
+            ..ExecOptions::default()
+        };
+        assert!(o.check_loop(Some(3)).is_err());
+        let o = ExecOptions {
+            goal_filter: Some(0.0),
+            ..ExecOptions::default()
+        };
+        assert!(o.check_loop(Some(3)).is_err());
+        let o = ExecOptions {
+            obstacles: Some(Arc::new(Obstacles::new(&[0.0; 3], 1.0, 1.0).unwrap())),
+            ..ExecOptions::default()
+        };
+        assert!(o.check_loop(Some(3)).is_ok());
+        assert!(o
+            .check_loop(Some(2))
+            .unwrap_err()
+            .to_string()
+            .contains("2 dimensions"));
+        assert!(o.check_loop(None).is_err());
+        assert!(o.orientation_part().obstacles.is_none());
+    }
+
+    #[test]
+    fn tau_defaults_to_the_demos() {
+        let o = ExecOptions::default();
+        assert_eq!(o.tau_or(1.5).unwrap(), 1.5);
+        let o = ExecOptions {
+            tau: Some(f64::NAN),
+            ..o
+        };
+        assert!(o.tau_or(1.5).is_err());
     }
 }

@@ -6,20 +6,25 @@ use std::sync::Arc;
 use nalgebra::{Vector3, U3};
 use rayon::prelude::*;
 
+use crate::checks::{check_point, check_positive, check_times};
 use crate::closed_loop::Feedback;
-use crate::config::{check_positive, check_times, DmpConfig};
+use crate::config::DmpConfig;
 use crate::error::{DmpError, Result};
 use crate::execution::{
     batch_plan, check_finite_output, check_output_memory, grid, phase_grid, Execution,
 };
-use crate::formulation::{Law, TargetMap};
+use crate::formulation::{Law, LawWork, Quantity};
 use crate::interrupt::Ticker;
 use crate::memory;
-use crate::options::{Branch, ExecOptions};
+use crate::named::Branch;
+use crate::options::ExecOptions;
 use crate::parallel;
 use crate::rotation::RotationSpec;
 use crate::so3::{demo_error_branch, error_outputs, jl_inv, make_sign_continuous, quat_log, Quat};
-use crate::system::{check_fit_memory, fit_system, DemoFrame, State, Trained};
+use crate::system::{
+    check_fit_memory, fit_system, overflow_at_goal, overflow_in_step, DemoGeometry, FittedSystem,
+    State,
+};
 
 /// Values per sample of an orientation rollout: `quat` (4), `omega`, `omega_dot`, `error` (3
 /// each); `t` and `phase` are shared by a batch.
@@ -29,7 +34,7 @@ const ORI_VALUES: usize = 13;
 #[derive(Clone, Debug, PartialEq)]
 pub struct OrientationFit {
     /// The trained 3-D system (in error coordinates).
-    pub sys: Arc<Trained<U3>>,
+    pub sys: Arc<FittedSystem<U3>>,
     /// Q₀,d (normalised, the first sample of the sign-continuous demo).
     pub start: Quat,
     /// Q_g,d (the last sample of the sign-continuous demo).
@@ -56,15 +61,20 @@ impl OrientationFit {
     }
 
     /// The law of math.md §4 for an initial error `e_Q,0`, fixed at the start (math.md §7).
-    pub fn law(&self, e0: &Vector3<f64>, rotation: &RotationSpec) -> Result<Law<U3>> {
-        self.sys.law(
-            Vector3::zeros(),
-            e0,
-            &self.initial_error,
-            1.0,
-            rotation,
-            "orientation",
-        )
+    pub(crate) fn law(&self, e0: &Vector3<f64>, rotation: &RotationSpec) -> Result<Law<U3>> {
+        self.sys.law(&Vector3::zeros(), e0, rotation)
+    }
+
+    /// [`OrientationFit::law`] into `law` without allocating.
+    pub(crate) fn law_into(
+        &self,
+        e0: &Vector3<f64>,
+        rotation: &RotationSpec,
+        law: &mut Law<U3>,
+    ) -> Result<()> {
+        let work = &mut LawWork::new(U3);
+        self.sys
+            .law_into(&Vector3::zeros(), e0, rotation, law, work)
     }
 }
 
@@ -139,6 +149,38 @@ pub(crate) fn write_sample(
 }
 
 /// An orientation DMP (math.md §4).
+///
+/// # Examples
+///
+/// Fit a turn of 1 rad about z, then turn from another start to another goal: the rollout
+/// starts at the start and, given time to settle, ends at the goal.
+///
+/// ```
+/// use dmpkit_core::{quat_exp, DmpConfig, ExecOptions, OrientationDmp, Quat};
+/// use nalgebra::Vector3;
+///
+/// let t: Vec<f64> = (0..=250).map(|k| k as f64 * 0.004).collect();
+/// let q: Vec<[f64; 4]> = t
+///     .iter()
+///     .map(|&s| {
+///         let m = s * s * s * (10.0 - 15.0 * s + 6.0 * s * s); // minimum jerk on [0, 1]
+///         quat_exp(Vector3::new(0.0, 0.0, 0.5 * m)).to_array() // Q = exp(θu/2), θ = m rad
+///     })
+///     .collect();
+/// let mut dmp = OrientationDmp::new(DmpConfig::builder().n_kernels(20).build()?);
+/// dmp.fit(&t, &q, None)?;
+/// let (q0, qg) = ([1.0, 0.0, 0.0, 0.0], [0.8, 0.6, 0.0, 0.0]); // qg: 1.29 rad about x
+/// let opts = ExecOptions { duration: Some(3.0), ..ExecOptions::default() };
+/// let tr = dmp.rollout(q0, qg, &opts)?;
+/// // Q(0) = exp(−e_Q,0/2) ⊗ Q_g' is the start up to round-off (math.md §7)
+/// assert!(tr.quat[..4].iter().zip(q0).all(|(a, b)| (a - b).abs() < 1e-15));
+/// let n = tr.phase.len();
+/// let last = Quat::from_array(tr.quat[4 * (n - 1)..].try_into().unwrap());
+/// let goal = Quat::from_array(qg);
+/// assert!((last.dot(goal).abs() - 1.0).abs() < 1e-9, "ends at the goal");
+/// assert!(tr.error[3 * (n - 1)..].iter().all(|e| e.abs() < 1e-4)); // e_Q → 0
+/// # Ok::<(), dmpkit_core::DmpError>(())
+/// ```
 #[derive(Clone, Debug)]
 pub struct OrientationDmp {
     config: DmpConfig,
@@ -211,17 +253,13 @@ impl OrientationDmp {
         make_sign_continuous(&mut qs);
         let e = demo_error_branch(&qs, |k| ticker.tick(k))?;
         let e0 = e[0];
-        let frame = DemoFrame {
+        let demo = DemoGeometry {
+            quantity: Quantity::Orientation,
             goal: Vector3::zeros(),
-            map: TargetMap {
-                scale: e0,
-                offset: -e0,
-                delta: e0,
-            },
-            what: "orientation",
+            delta: e0,
         };
         let curve = crate::linalg::Columns::<U3>::from_columns(&e);
-        let (sys, warnings) = fit_system(&self.config, t, &curve, None, None, tau_demo, &frame)?;
+        let (sys, warnings) = fit_system(&self.config, t, &curve, None, None, tau_demo, demo)?;
         self.fit = Some(Arc::new(OrientationFit {
             sys: Arc::new(sys),
             start: qs[0],
@@ -231,27 +269,22 @@ impl OrientationDmp {
         Ok(warnings)
     }
 
-    /// The output goal `Q_g'` and the execution at its start state from `q0` to `qg`.
+    /// The output goal `Q_g'` and the execution at its start state from `q0` to `qg` (a
+    /// runner's when `runner`).
     fn prepare(
         &self,
         q0: [f64; 4],
         qg: [f64; 4],
         tau: f64,
         opts: &ExecOptions,
+        runner: bool,
     ) -> Result<(Quat, Quat, Execution<U3>)> {
         let fit = self.require_fit()?;
         let q0 = Quat::checked_unit(q0, "q_start")?;
         let qg = Quat::checked_unit(qg, "q_goal")?;
         let (goal, e0) = fit.exec_frame(q0, qg, opts.branch);
         let law = fit.law(&e0, &opts.rotation)?;
-        let exec = Execution::start(
-            Arc::clone(&fit.sys),
-            law,
-            e0,
-            opts.initial_velocity,
-            tau,
-            opts.integrator,
-        )?;
+        let exec = Execution::start(Arc::clone(&fit.sys), law, e0, opts, tau, runner)?;
         Ok((q0, goal, exec))
     }
 
@@ -263,14 +296,13 @@ impl OrientationDmp {
         &self,
         q0: [f64; 4],
         qg: [f64; 4],
-        dt: f64,
-        duration: Option<f64>,
         opts: &ExecOptions,
     ) -> Result<OrientationTrajectory> {
         let fit = self.require_fit()?;
-        let (tau, steps) = grid(&fit.sys, dt, duration, opts)?;
-        let (_, goal, mut exec) = self.prepare(q0, qg, tau, opts)?;
-        let n = steps + 1;
+        opts.check_loop(None)?;
+        let (tau, steps) = grid(&fit.sys, opts)?;
+        let (_, goal, mut exec) = self.prepare(q0, qg, tau, opts, false)?;
+        let (n, dt) = (steps + 1, opts.dt);
         check_output_memory(1, n, ORI_VALUES, 2)?;
         let mut out = OrientationTrajectory::zeros(n, 1, dt, true)?;
         let OrientationTrajectory {
@@ -303,11 +335,9 @@ impl OrientationDmp {
         &self,
         q0s: &[[f64; 4]],
         qgs: &[[f64; 4]],
-        dt: f64,
-        duration: Option<f64>,
         opts: &ExecOptions,
     ) -> Result<OrientationTrajectory> {
-        self.batch(q0s, qgs, None, dt, duration, opts)
+        self.batch(q0s, qgs, None, opts)
     }
 
     /// [`OrientationDmp::rollout_batch`] with one set of weights per item: `weights` holds
@@ -322,11 +352,9 @@ impl OrientationDmp {
         q0s: &[[f64; 4]],
         qgs: &[[f64; 4]],
         weights: &[f64],
-        dt: f64,
-        duration: Option<f64>,
         opts: &ExecOptions,
     ) -> Result<OrientationTrajectory> {
-        self.batch(q0s, qgs, Some(weights), dt, duration, opts)
+        self.batch(q0s, qgs, Some(weights), opts)
     }
 
     /// A copy with other weights (`N·3` values, `(N, 3)` row-major): the same demonstration,
@@ -351,8 +379,6 @@ impl OrientationDmp {
         q0s: &[[f64; 4]],
         qgs: &[[f64; 4]],
         weights: Option<&[f64]>,
-        dt: f64,
-        duration: Option<f64>,
         opts: &ExecOptions,
     ) -> Result<OrientationTrajectory> {
         let fit = self.require_fit()?;
@@ -383,8 +409,9 @@ impl OrientationDmp {
                 ),
             });
         }
-        let (tau, steps) = grid(&fit.sys, dt, duration, opts)?;
-        let n = steps + 1;
+        opts.check_loop(None)?;
+        let (tau, steps) = grid(&fit.sys, opts)?;
+        let (n, dt) = (steps + 1, opts.dt);
         check_output_memory(q0s.len(), n, ORI_VALUES, 2)?;
         if weights.is_some() {
             // each item's system: its weights, and a copy of the basis and initial velocity
@@ -413,7 +440,7 @@ impl OrientationDmp {
                 None => self,
             };
             let (_, goal, exec) =
-                dmp.prepare(*a, *b, tau, opts)
+                dmp.prepare(*a, *b, tau, opts, false)
                     .map_err(|e| DmpError::InvalidInput {
                         name: "q_starts/q_goals",
                         reason: format!("item {i}: {e}"),
@@ -473,15 +500,8 @@ impl OrientationDmp {
     ) -> Result<OrientationRunner> {
         let fit = self.require_fit()?;
         let tau = opts.tau_or(fit.sys.tau_demo)?;
-        opts.check_loop(3)?;
-        if opts.obstacles.is_some() {
-            return Err(DmpError::InvalidInput {
-                name: "obstacles",
-                reason: "obstacle avoidance steers a position; an orientation DMP has none".into(),
-            });
-        }
-        let (q0, goal, mut exec) = self.prepare(q0, qg, tau, opts)?;
-        exec.phase_stop = opts.phase_stop;
+        opts.check_loop(None)?;
+        let (q0, goal, exec) = self.prepare(q0, qg, tau, opts, true)?;
         Ok(OrientationRunner {
             fit: Arc::clone(fit),
             exec,
@@ -547,11 +567,16 @@ impl OrientationRunner {
             stop_error2: fed.angle2,
             coupling,
         };
-        self.exec.step_fed(dt, &fb, None)?;
+        self.exec.begin();
+        if let Err(e) = self.exec.step_fed(dt, &fb, None) {
+            self.exec.rollback();
+            return Err(e);
+        }
+        self.exec.finish(overflow_in_step)?;
         if let Some(g) = next {
-            if let Err(err) = self.change_goal(g) {
-                self.exec.undo_step();
-                return Err(err);
+            if let Err(e) = self.change_goal(g) {
+                self.exec.rollback();
+                return Err(e);
             }
         }
         Ok(())
@@ -571,13 +596,13 @@ impl OrientationRunner {
             _ => None,
         };
         if let Some(w) = omega {
-            crate::config::check_point(&w, 3, "omega")?;
+            check_point(&w, 3, "omega")?;
         }
         let actual = actual_q
             .map(|a| Quat::checked_unit(a, "actual_q"))
             .transpose()?;
         if let Some(c) = coupling {
-            crate::config::check_point(c, 3, "coupling")?;
+            check_point(c, 3, "coupling")?;
         }
         let e = qm.map(|q| self.measured_error(q));
         let e_now = e.unwrap_or(self.exec.state.y);
@@ -627,31 +652,68 @@ impl OrientationRunner {
 
     /// Changes the goal with `Q` and `ω` continuous (math.md §7 "Goal change"); the law is
     /// recomputed as a fresh start from the original `Q₀` to the new goal. With a goal filter
-    /// (math.md §11) only the commanded goal changes. On error nothing changes.
+    /// (math.md §11) only the commanded goal changes. On error nothing changes. Does not
+    /// allocate.
     pub fn set_goal(&mut self, qg: [f64; 4]) -> Result<()> {
-        let qg = Quat::checked_unit(qg, "q_goal")?;
+        let qg = self.prepare_goal(qg)?;
         if self.goal_filter.is_some() {
-            // refused now if the law of this goal would be
-            let (_, e0) = self.fit.exec_frame(self.start, qg, self.branch);
-            self.fit.law(&e0, &self.rotation)?;
             self.goal = qg;
             return Ok(());
         }
-        self.change_goal(qg)?;
-        self.goal = self.goal_now;
+        self.exec.begin();
+        let goal = self.switch_goal(qg);
+        self.exec.finish(overflow_at_goal)?;
+        self.goal_now = goal;
+        self.goal = goal;
         Ok(())
     }
 
-    /// §7's goal change to the unit quaternion `qg`.
-    pub(crate) fn change_goal(&mut self, qg: Quat) -> Result<()> {
+    /// The first half of a goal change: `qg` checked and normalised, and the law of a fresh
+    /// start from the original `Q₀` to it computed into the execution's spare (refused here if
+    /// it would be), nothing in use changed.
+    pub(crate) fn prepare_goal(&mut self, qg: [f64; 4]) -> Result<Quat> {
+        let qg = Quat::checked_unit(qg, "q_goal")?;
         let (_, e0) = self.fit.exec_frame(self.start, qg, self.branch);
-        let law = self.fit.law(&e0, &self.rotation)?;
+        let spare = self
+            .exec
+            .spare
+            .as_deref_mut()
+            .expect("a runner's spare law");
+        self.fit.law_into(&e0, &self.rotation, spare)?;
+        Ok(qg)
+    }
+
+    /// The second half, inside a change begun by [`Execution::begin`]: the state re-expressed
+    /// relative to `qg` with `Q` and `ω` continuous (math.md §7 "Goal change") and the prepared
+    /// law installed. Returns the goal in the sign the output now uses (`Q_g'`); the caller
+    /// finishes the change and then makes it the goal in use.
+    pub(crate) fn switch_goal(&mut self, qg: Quat) -> Quat {
         let (q, omega, _) = self.sample();
         let p = qg * q.conj();
         let (goal, p) = if p.w >= 0.0 { (qg, p) } else { (-qg, -p) };
         let e = quat_log(p) * 2.0;
         let z = jl_inv(-e) * omega * -self.exec.tau;
-        self.exec.set_law(law, Some((e, z)))?;
+        self.exec.state.y = e;
+        self.exec.state.z = z;
+        self.exec.install_spare();
+        goal
+    }
+
+    /// A goal filter's goal change to the unit quaternion `qg` inside a change begun by
+    /// [`Execution::begin`]; refused (overflow), everything since `begin` is taken back.
+    pub(crate) fn change_goal(&mut self, qg: Quat) -> Result<()> {
+        let (_, e0) = self.fit.exec_frame(self.start, qg, self.branch);
+        let spare = self
+            .exec
+            .spare
+            .as_deref_mut()
+            .expect("a runner's spare law");
+        if let Err(e) = self.fit.law_into(&e0, &self.rotation, spare) {
+            self.exec.rollback();
+            return Err(e);
+        }
+        let goal = self.switch_goal(qg);
+        self.exec.finish(overflow_at_goal)?;
         self.goal_now = goal;
         Ok(())
     }
@@ -710,4 +772,500 @@ pub(crate) struct Fed {
     pub(crate) e_dot: Option<Vector3<f64>>,
     /// The squared angle to the robot's actual orientation (0: none).
     pub(crate) angle2: f64,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::basis::phase_decay;
+    use crate::formulation::Scaling;
+    use crate::named::{Formulation, Integrator};
+    use crate::rotation::scaling_rotation;
+    use crate::so3::quat_exp;
+    use nalgebra::Matrix3;
+    use std::f64::consts::PI;
+
+    /// Demonstration step (s) and length: 1.2 s at 250 Hz.
+    const DT: f64 = 0.004;
+    const SAMPLES: usize = 301;
+    const ALPHA_Z: f64 = 40.0;
+    const BETA_Z: f64 = 10.0;
+    const ALPHA_X: f64 = 4.0;
+    /// Training error of 25 LWR kernels on this 1.2 s turn of 1.1 rad (observed 1.6e-2 rad).
+    const REPRODUCTION_ANGLE: f64 = 2.5e-2;
+    /// `Q(0) = exp(−e_Q,0/2) ⊗ Q_g'` equals the normalised start to round-off (ARCHITECTURE.md).
+    const START_TOL: f64 = 1e-15;
+    /// math.md §8 holds to round-off: ~300 steps on O(1) states.
+    const IDENTITY_TOL: f64 = 1e-12;
+    /// Continuity across a goal change: one log/exp and J_l⁻¹ round trip (math.md §7).
+    const CONTINUITY_TOL: f64 = 1e-12;
+    /// 300 steps of the goal filter, each a log/exp round trip (observed 2e-15 rad).
+    const FILTER_TOL: f64 = 1e-13;
+    /// After many time constants of the attractor the motion rests at its goal (rad).
+    const SETTLED_ANGLE: f64 = 1e-6;
+    const FORMULATIONS: [Formulation; 3] =
+        [Formulation::Original, Formulation::Bio, Formulation::Global];
+
+    /// A turn of about 1.1 rad about a moving axis, at rest at both ends (sign flips included:
+    /// every other sample negated).
+    fn demo() -> (Vec<f64>, Vec<[f64; 4]>) {
+        let t: Vec<f64> = (0..SAMPLES).map(|k| k as f64 * DT).collect();
+        let tf = t[SAMPLES - 1];
+        let base = Quat::new(0.37, 0.6263, -0.67, -0.14);
+        let base = base.scale(1.0 / base.norm());
+        let q = t
+            .iter()
+            .enumerate()
+            .map(|(k, &s)| {
+                let u = s / tf;
+                let m = u * u * u * (10.0 - 15.0 * u + 6.0 * u * u);
+                let r = Vector3::new(0.7 * m, -0.4 * m + 0.3 * (PI * m).sin(), 0.6 * m);
+                let q = quat_exp(r * 0.5) * base;
+                if k % 2 == 1 {
+                    (-q).to_array()
+                } else {
+                    q.to_array()
+                }
+            })
+            .collect();
+        (t, q)
+    }
+
+    fn fitted(f: Formulation) -> OrientationDmp {
+        let cfg = DmpConfig::builder()
+            .n_kernels(25)
+            .gains(ALPHA_Z, BETA_Z)
+            .alpha_x(ALPHA_X)
+            .formulation(f)
+            .build()
+            .unwrap();
+        let (t, q) = demo();
+        let mut dmp = OrientationDmp::new(cfg);
+        dmp.fit(&t, &q, None).unwrap();
+        dmp
+    }
+
+    fn opts(integrator: Integrator) -> ExecOptions {
+        ExecOptions {
+            dt: DT,
+            integrator,
+            ..ExecOptions::default()
+        }
+    }
+
+    fn quat_at(v: &[f64], k: usize) -> Quat {
+        Quat::new(v[4 * k], v[4 * k + 1], v[4 * k + 2], v[4 * k + 3])
+    }
+
+    fn rows(v: &[f64]) -> Vec<Vector3<f64>> {
+        v.chunks(3).map(Vector3::from_column_slice).collect()
+    }
+
+    /// Everything a caller can read of a runner, as bits.
+    fn snapshot(r: &OrientationRunner) -> Vec<u64> {
+        let mut st = [0.0; 11];
+        r.write_state(&mut st);
+        st.iter()
+            .chain(r.error().iter())
+            .chain(&[r.time()])
+            .chain(&r.goal().to_array())
+            .chain(&r.current_goal().to_array())
+            .map(|v| v.to_bits())
+            .collect()
+    }
+
+    /// `u` of math.md §8 (bio), integrated with the scheme of the rollout.
+    fn bio_u(integrator: Integrator, tau: f64, steps: usize) -> Vec<f64> {
+        let rhs =
+            |u: f64, v: f64, x: f64| ALPHA_Z * (BETA_Z * (0.0 - u) - v) + ALPHA_Z * BETA_Z * x;
+        let (mut u, mut v, mut x) = (1.0f64, 0.0f64, 1.0f64);
+        let h = DT / tau;
+        let mut out = Vec::with_capacity(steps + 1);
+        for _ in 0..=steps {
+            out.push(u);
+            let x1 = x * phase_decay(ALPHA_X, DT, tau);
+            let xh = x * phase_decay(ALPHA_X, 0.5 * DT, tau);
+            match integrator {
+                Integrator::Euler => {
+                    let r = rhs(u, v, x);
+                    u += v * h;
+                    v += r * h;
+                }
+                Integrator::Rk4 => {
+                    let r1 = rhs(u, v, x);
+                    let (u2, v2) = (u + v * 0.5 * h, v + r1 * 0.5 * h);
+                    let r2 = rhs(u2, v2, xh);
+                    let (u3, v3) = (u + v2 * 0.5 * h, v + r2 * 0.5 * h);
+                    let r3 = rhs(u3, v3, xh);
+                    let (u4, v4) = (u + v3 * h, v + r3 * h);
+                    let r4 = rhs(u4, v4, x1);
+                    u += (v + 2.0 * v2 + 2.0 * v3 + v4) * h / 6.0;
+                    v += (r1 + 2.0 * r2 + 2.0 * r3 + r4) * h / 6.0;
+                }
+            }
+            x = x1;
+        }
+        out
+    }
+
+    #[test]
+    fn a_reproduction_tracks_the_demo_and_starts_at_its_start() {
+        let (_, q) = demo();
+        for f in FORMULATIONS {
+            let dmp = fitted(f);
+            let fit = dmp.fitted().unwrap();
+            let tr = dmp
+                .rollout(
+                    fit.start.to_array(),
+                    fit.goal.to_array(),
+                    &opts(Integrator::Rk4),
+                )
+                .unwrap();
+            assert_eq!(tr.phase.len(), SAMPLES);
+            let miss0 = (quat_at(&tr.quat, 0).to_array().iter())
+                .zip(fit.start.to_array())
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            assert!(miss0 <= START_TOL, "{f:?}: {miss0:e}");
+            let worst = (0..SAMPLES)
+                .map(|k| angle_between(quat_at(&tr.quat, k), Quat::from_array(q[k])))
+                .fold(0.0, f64::max);
+            assert!(worst < REPRODUCTION_ANGLE, "{f:?}: {worst:e}");
+        }
+    }
+
+    #[test]
+    fn a_rollout_ends_at_its_goal_the_short_or_the_long_way() {
+        let (q0, qg) = (
+            Quat::new(0.74, 0.51, -0.42, 0.13),
+            Quat::new(0.72, -0.39, 0.48, -0.31),
+        );
+        for f in FORMULATIONS {
+            let dmp = fitted(f);
+            for (branch, long) in [
+                (Branch::Short, false),
+                (Branch::Long, true),
+                (Branch::Demo, false),
+            ] {
+                // the start in the caller's sign (either), and 5 demo durations to settle
+                for sign in [1.0, -1.0] {
+                    let o = ExecOptions {
+                        branch,
+                        duration: Some(6.0),
+                        ..opts(Integrator::Rk4)
+                    };
+                    let start = q0.scale(sign).to_array();
+                    let tr = dmp.rollout(start, qg.to_array(), &o).unwrap();
+                    let first = quat_at(&tr.quat, 0).to_array();
+                    let unit = Quat::checked_unit(start, "q0").unwrap().to_array();
+                    let miss0 = first
+                        .iter()
+                        .zip(unit)
+                        .map(|(a, b)| (a - b).abs())
+                        .fold(0.0, f64::max);
+                    assert!(miss0 <= START_TOL, "{f:?} {branch:?}: {miss0:e}");
+                    let n = tr.phase.len();
+                    let end = angle_between(quat_at(&tr.quat, n - 1), qg);
+                    assert!(end < SETTLED_ANGLE, "{f:?} {branch:?}: {end:e}");
+                    // the long way turns through more than half a turn (math.md §7)
+                    let e0 = Vector3::from_column_slice(&tr.error[..3]).norm();
+                    assert_eq!(e0 > PI, long, "{f:?} {branch:?}: |e_Q,0| = {e0}");
+                    // the output is sign-continuous
+                    for k in 1..n {
+                        assert!(quat_at(&tr.quat, k).dot(quat_at(&tr.quat, k - 1)) > 0.0);
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn generalised_rollouts_the_long_way_are_transforms_of_the_reproduction() {
+        // math.md §8 in error coordinates, with an e_Q,0 beyond half a turn
+        let (q0, qg) = ([0.74, 0.51, -0.42, 0.13], [0.72, -0.39, 0.48, -0.31]);
+        for f in FORMULATIONS {
+            let dmp = fitted(f);
+            let fit = dmp.fitted().unwrap();
+            let e0d = fit.initial_error;
+            for integrator in [Integrator::Euler, Integrator::Rk4] {
+                let o = ExecOptions {
+                    tau: Some(1.6),
+                    ..opts(integrator)
+                };
+                let long = ExecOptions {
+                    branch: Branch::Long,
+                    ..o.clone()
+                };
+                let r = rows(
+                    &dmp.rollout(fit.start.to_array(), fit.goal.to_array(), &o)
+                        .unwrap()
+                        .error,
+                );
+                let p = rows(&dmp.rollout(q0, qg, &long).unwrap().error);
+                let e0 = p[0];
+                assert!(e0.norm() > PI);
+                let predicted: Vec<Vector3<f64>> = match f {
+                    Formulation::Global => {
+                        let Scaling::Dense(m) = fit.law(&e0, &RotationSpec::Free).unwrap().m else {
+                            panic!("global scales by a dense s_g R_g")
+                        };
+                        let rg = scaling_rotation(&e0d, &e0, &RotationSpec::Free, None).unwrap();
+                        assert!((m - rg * (e0.norm() / e0d.norm())).amax() < IDENTITY_TOL);
+                        r.iter().map(|rk| m * rk).collect()
+                    }
+                    Formulation::Original => {
+                        let s = Matrix3::from_diagonal(&e0.component_div(&e0d));
+                        r.iter().map(|rk| s * rk).collect()
+                    }
+                    Formulation::Bio => {
+                        let u = bio_u(integrator, 1.6, r.len() - 1);
+                        r.iter()
+                            .zip(&u)
+                            .map(|(rk, uk)| rk + (e0 - e0d) * *uk)
+                            .collect()
+                    }
+                };
+                let dev = p
+                    .iter()
+                    .zip(&predicted)
+                    .map(|(a, b)| (a - b).norm())
+                    .fold(0.0, f64::max);
+                assert!(dev < IDENTITY_TOL, "{f:?} {integrator:?}: {dev:e}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_goal_change_keeps_orientation_and_angular_velocity_continuous() {
+        let (q0, qg, qg2) = (
+            [0.74, 0.51, -0.42, 0.13],
+            [0.72, -0.39, 0.48, -0.31],
+            Quat::new(-0.2, 0.6, 0.7, 0.3),
+        );
+        for f in FORMULATIONS {
+            let dmp = fitted(f);
+            let fit = dmp.fitted().unwrap();
+            for integrator in [Integrator::Euler, Integrator::Rk4] {
+                let mut run = dmp.start(q0, qg, &opts(integrator)).unwrap();
+                for _ in 0..80 {
+                    run.step(DT).unwrap();
+                }
+                let (q, w, _) = run.sample();
+                run.set_goal(qg2.to_array()).unwrap();
+                let (q2, w2, _) = run.sample();
+                let dq = q2
+                    .to_array()
+                    .iter()
+                    .zip(q.to_array())
+                    .map(|(a, b)| (a - b).abs())
+                    .fold(0.0, f64::max);
+                assert!(dq <= CONTINUITY_TOL, "{f:?} {integrator:?}: {dq:e}");
+                assert!(
+                    (w2 - w).norm() <= CONTINUITY_TOL * w.norm(),
+                    "{f:?} {integrator:?}"
+                );
+                // the goal in the sign of the shorter turn from here (math.md §7)
+                let unit = Quat::checked_unit(qg2.to_array(), "qg2").unwrap();
+                assert!(run.goal() == unit || run.goal() == -unit);
+                assert!((run.goal() * q.conj()).w >= 0.0);
+                // the law of a fresh start from the original Q₀ to the new goal
+                let (_, e0) = fit.exec_frame(run.start, unit, Branch::Demo);
+                assert_eq!(run.exec.law, fit.law(&e0, &RotationSpec::Free).unwrap());
+                for _ in 0..1500 {
+                    run.step(DT).unwrap();
+                }
+                let end = angle_between(run.sample().0, unit);
+                assert!(end < SETTLED_ANGLE, "{f:?} {integrator:?}: {end:e}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_refused_orientation_step_or_goal_change_changes_nothing() {
+        for f in FORMULATIONS {
+            let dmp = fitted(f);
+            let o = ExecOptions {
+                phase_stop: 10.0,
+                ..opts(Integrator::Rk4)
+            };
+            let mut run = dmp
+                .start([0.74, 0.51, -0.42, 0.13], [0.72, -0.39, 0.48, -0.31], &o)
+                .unwrap();
+            for _ in 0..40 {
+                run.step_with(DT, None, None, None, Some(&[0.3, -0.2, 0.1]))
+                    .unwrap();
+            }
+            let untouched = run.clone();
+            let before = snapshot(&run);
+            let zero = [0.0; 4];
+            let refused: [(&str, Result<()>); 10] = [
+                ("dt = NaN", run.step(f64::NAN)),
+                ("an unstable dt", run.step(1e3)),
+                (
+                    "NaN coupling",
+                    run.step_with(DT, None, None, None, Some(&[0.0, f64::NAN, 0.0])),
+                ),
+                (
+                    "short coupling",
+                    run.step_with(DT, None, None, None, Some(&[0.0; 2])),
+                ),
+                ("a zero q", run.step_with(DT, Some(zero), None, None, None)),
+                (
+                    "NaN omega",
+                    run.step_with(DT, None, Some([f64::NAN, 0.0, 0.0]), None, None),
+                ),
+                (
+                    "a zero actual_q",
+                    run.step_with(DT, None, None, Some(zero), None),
+                ),
+                // finite, but J_l⁻¹ω leaves the floating-point range
+                (
+                    "an overflowing omega",
+                    run.step_with(DT, None, Some([f64::MAX; 3]), None, None),
+                ),
+                ("a zero goal", run.set_goal(zero)),
+                ("a NaN goal", run.set_goal([f64::NAN, 0.0, 0.0, 1.0])),
+            ];
+            for (what, r) in refused {
+                assert!(r.is_err(), "{f:?}: {what} was accepted");
+            }
+            assert_eq!(snapshot(&run), before, "{f:?}");
+            assert_eq!(run.exec.law, untouched.exec.law, "{f:?}");
+            let mut twin = untouched;
+            for _ in 0..30 {
+                run.step(DT).unwrap();
+                twin.step(DT).unwrap();
+                assert_eq!(snapshot(&run), snapshot(&twin), "{f:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn feeding_back_the_runners_own_orientation_is_the_open_loop_step() {
+        // math.md §11: the own Q, ω and, for phase stopping, the own Q as the robot's
+        for f in FORMULATIONS {
+            for integrator in [Integrator::Euler, Integrator::Rk4] {
+                let o = ExecOptions {
+                    phase_stop: 1e3,
+                    ..opts(integrator)
+                };
+                let mut open = dmp_runner(f, &o, Branch::Demo);
+                let mut fed = open.clone();
+                for k in 0..200 {
+                    let (q, w, _) = fed.sample();
+                    let q = q.to_array();
+                    fed.step_with(DT, Some(q), Some([w.x, w.y, w.z]), Some(q), None)
+                        .unwrap();
+                    open.step(DT).unwrap();
+                    assert_eq!(
+                        snapshot(&fed),
+                        snapshot(&open),
+                        "{f:?} {integrator:?} step {k}"
+                    );
+                }
+            }
+        }
+    }
+
+    fn dmp_runner(f: Formulation, o: &ExecOptions, branch: Branch) -> OrientationRunner {
+        let o = ExecOptions {
+            branch,
+            ..o.clone()
+        };
+        fitted(f)
+            .start([0.74, 0.51, -0.42, 0.13], [0.72, -0.39, 0.48, -0.31], &o)
+            .unwrap()
+    }
+
+    #[test]
+    fn a_measured_orientation_is_read_on_the_runners_branch() {
+        // −Q is Q: fed back, it must give the runner's own e_Q, also beyond half a turn
+        for branch in [Branch::Short, Branch::Long] {
+            let mut open = dmp_runner(Formulation::Global, &opts(Integrator::Rk4), branch);
+            for _ in 0..30 {
+                open.step(DT).unwrap();
+            }
+            let mut fed = open.clone();
+            let flipped = (-fed.sample().0).to_array();
+            fed.step_with(DT, Some(flipped), None, None, None).unwrap();
+            open.step(DT).unwrap();
+            let de = (fed.error() - open.error()).norm();
+            assert!(de <= CONTINUITY_TOL, "{branch:?}: {de:e}");
+            assert_eq!(open.error().norm() > PI, branch == Branch::Long);
+        }
+    }
+
+    #[test]
+    fn a_goal_filter_turns_the_goal_along_the_geodesic() {
+        // math.md §11: the goal in use turns toward the commanded one by 1 − e^{−α_g dt/τ}
+        // of the remaining angle per step, about a fixed axis
+        let (alpha_g, tau) = (5.0, 1.4);
+        for f in FORMULATIONS {
+            let o = ExecOptions {
+                tau: Some(tau),
+                goal_filter: Some(alpha_g),
+                ..opts(Integrator::Rk4)
+            };
+            let mut run = dmp_runner(f, &o, Branch::Demo);
+            run.step(DT).unwrap();
+            let (g0, gc) = (run.current_goal(), Quat::new(0.3, 0.8, -0.1, 0.5));
+            let gc = gc.scale(1.0 / gc.norm());
+            let mut before = [0.0; 11];
+            run.write_state(&mut before);
+            run.set_goal(gc.to_array()).unwrap();
+            let mut after = [0.0; 11];
+            run.write_state(&mut after);
+            assert_eq!(before, after, "{f:?}: only the commanded goal changed");
+            let rel = gc * g0.conj();
+            let axis = quat_log(if rel.w >= 0.0 { rel } else { -rel }).normalize();
+            let theta0 = angle_between(gc, g0);
+            for k in 1..=300 {
+                run.step(DT).unwrap();
+                let left = angle_between(gc, run.current_goal());
+                let want = theta0 * (-alpha_g * k as f64 * DT / tau).exp();
+                assert!(
+                    (left - want).abs() <= FILTER_TOL,
+                    "{f:?} step {k}: {left} vs {want}"
+                );
+                let p = gc * run.current_goal().conj();
+                let r = quat_log(if p.w >= 0.0 { p } else { -p });
+                assert!(
+                    (r - axis * r.norm()).norm() <= FILTER_TOL,
+                    "{f:?} step {k}: off the geodesic"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn the_branch_fixes_the_sign_of_the_goal() {
+        // math.md §7: σ makes the scalar part of σQ_g ⊗ Q̄₀ ≥ 0 (short) or ≤ 0 (long)
+        let fit = fitted(Formulation::Global).fitted().unwrap().clone();
+        assert!(
+            fit.initial_error.norm() < PI,
+            "the demo turns the short way"
+        );
+        let q0 = Quat::new(0.74, 0.51, -0.42, 0.13);
+        let q0 = q0.scale(1.0 / q0.norm());
+        let qg = Quat::new(-0.72, 0.39, -0.48, 0.31);
+        let qg = qg.scale(1.0 / qg.norm());
+        for (branch, long) in [
+            (Branch::Short, false),
+            (Branch::Long, true),
+            (Branch::Demo, false),
+        ] {
+            let (goal, e0) = fit.exec_frame(q0, qg, branch);
+            assert!(goal == qg || goal == -qg);
+            let w = (goal * q0.conj()).w;
+            assert!(if long { w <= 0.0 } else { w >= 0.0 }, "{branch:?}");
+            assert_eq!(e0.norm() > PI, long, "{branch:?}");
+            // Q(0) = exp(−e_Q,0/2) ⊗ Q_g' is the start in the caller's sign
+            let back = quat_exp(e0 * -0.5) * goal;
+            assert!((back.to_array().iter().zip(q0.to_array()))
+                .all(|(a, b)| (a - b).abs() <= START_TOL));
+        }
+        // Q_g = −Q₀ exactly: no axis for a long way; nothing turns, Q(0) = Q₀
+        let (goal, e0) = fit.exec_frame(q0, -q0, Branch::Long);
+        assert_eq!((goal, e0), (q0, Vector3::zeros()));
+    }
 }

@@ -7,20 +7,25 @@ use std::sync::Arc;
 use nalgebra::{Dim, Dyn, U3};
 use rayon::prelude::*;
 
-use crate::closed_loop::{Feedback, Obstacles};
-use crate::config::{check_curve, check_point, check_positive, check_times, DmpConfig};
+use crate::checks::{check_curve, check_point, check_positive, check_times};
+use crate::closed_loop::Feedback;
+use crate::config::DmpConfig;
 use crate::error::{DmpError, Result};
 use crate::execution::{
     batch_plan, check_finite_output, check_output_memory, grid, phase_grid, write_point, Execution,
 };
-use crate::formulation::{Law, LawWork, TargetMap};
+use crate::formulation::{LawWork, Quantity};
 use crate::interrupt::Ticker;
-use crate::linalg::{vector_from, Alloc, Columns, DefaultAllocator, Matrix, Vector};
+use crate::linalg::{columns_from, vector_from, Alloc, Columns, DefaultAllocator, Matrix, Vector};
 use crate::memory;
+use crate::obstacles::Obstacles;
 use crate::options::ExecOptions;
 use crate::parallel;
 use crate::rotation::RotationSpec;
-use crate::system::{check_fit_memory, curve, fit_system, DemoFrame, State, Trained};
+use crate::system::{
+    check_fit_memory, fit_system, overflow_at_goal, overflow_in_step, DemoGeometry, FittedSystem,
+    State,
+};
 
 /// A position DMP: a point in 3-D space, with every rotation mode of math.md §5.
 pub type PositionDmp = Dmp<U3>;
@@ -29,12 +34,12 @@ pub type PositionRunner = Runner<U3>;
 /// A fitted [`PositionDmp`].
 pub type PositionFit = PointFit<U3>;
 
-/// What the points are, in messages: positions for a [`PositionDmp`], the DMP's values
-/// otherwise (joint angles, a stroke...).
-fn what<D: Dim>() -> &'static str {
+/// What the points are: positions for a [`PositionDmp`], the DMP's values otherwise (joint
+/// angles, a stroke...).
+pub(crate) fn quantity<D: Dim>() -> Quantity {
     match D::try_to_usize() {
-        Some(3) => "position",
-        _ => "demonstrated",
+        Some(3) => Quantity::Position,
+        _ => Quantity::Values,
     }
 }
 
@@ -49,7 +54,7 @@ where
     DefaultAllocator: Alloc<D>,
 {
     /// The trained system.
-    pub sys: Arc<Trained<D>>,
+    pub sys: Arc<FittedSystem<D>>,
     /// y₀,d.
     pub start: Vector<D>,
     /// g_d.
@@ -60,42 +65,19 @@ impl<D: Dim> PointFit<D>
 where
     DefaultAllocator: Alloc<D>,
 {
-    /// The law of math.md §3 (any dimension) for a new start and goal, fixed at the start of an
-    /// execution (math.md §7).
-    pub fn law(
-        &self,
-        start: &Vector<D>,
-        goal: &Vector<D>,
-        rotation: &RotationSpec,
-    ) -> Result<Law<D>> {
-        let (new, demo) = (goal - start, &self.goal - &self.start);
-        self.sys
-            .law(goal.clone(), &new, &demo, -1.0, rotation, what::<D>())
-    }
-
-    /// [`PointFit::law`] from `start` to `w.goal`, into `w.law` without allocating.
+    /// The law of math.md §3 (any dimension) from `start` to `w.goal`, fixed at the start of
+    /// an execution (math.md §7), into `law` without allocating.
     pub(crate) fn law_into(
         &self,
         start: &Vector<D>,
         rotation: &RotationSpec,
         w: &mut GoalWork<D>,
+        law: &mut crate::formulation::Law<D>,
     ) -> Result<()> {
         w.new.copy_from(&w.goal);
         w.new -= start;
-        w.demo.copy_from(&self.goal);
-        w.demo -= &self.start;
-        self.sys.formulation.law_into(
-            self.sys.gains,
-            &w.goal,
-            &w.new,
-            &w.demo,
-            -1.0,
-            rotation,
-            self.sys.plane_normal.as_ref(),
-            what::<D>(),
-            &mut w.law,
-            &mut w.work,
-        )
+        self.sys
+            .law_into(&w.goal, &w.new, rotation, law, &mut w.work)
     }
 
     /// The dimension `D`.
@@ -135,7 +117,8 @@ pub type PositionTrajectory = Trajectory;
 /// let y: Vec<f64> = t.iter().flat_map(|&s| [s, (3.0 * s).sin()]).collect();
 /// let mut dmp = Dmp::<Dyn>::new(DmpConfig::builder().n_kernels(20).build()?);
 /// dmp.fit(&t, &y, None, None, None)?;
-/// let traj = dmp.rollout(&[0.0, 0.0], &[2.0, 1.0], 0.005, None, &ExecOptions::default())?;
+/// let opts = ExecOptions { dt: 0.005, ..ExecOptions::default() };
+/// let traj = dmp.rollout(&[0.0, 0.0], &[2.0, 1.0], &opts)?;
 /// assert_eq!((traj.dims, traj.t.len()), (2, 201));
 /// # Ok::<(), dmpkit_core::DmpError>(())
 /// ```
@@ -252,26 +235,21 @@ where
             check_curve(v, n, dims, "y_ddot")?;
         }
         let d = D::from_usize(dims);
-        let y = curve(d, y);
+        let y = columns_from(d, y);
         let (start, goal) = (y.column(0).into_owned(), y.column(n - 1).into_owned());
-        let delta = &goal - &start;
-        let frame = DemoFrame {
+        let demo = DemoGeometry {
+            quantity: quantity::<D>(),
+            delta: &goal - &start,
             goal: goal.clone(),
-            map: TargetMap {
-                scale: delta.clone(),
-                offset: delta.clone(),
-                delta,
-            },
-            what: what::<D>(),
         };
         let (sys, warnings) = fit_system(
             &self.config,
             t,
             &y,
-            y_dot.map(|v| curve(d, v)),
-            y_ddot.map(|v| curve(d, v)),
+            y_dot.map(|v| columns_from(d, v)),
+            y_ddot.map(|v| columns_from(d, v)),
             tau_demo,
-            &frame,
+            demo,
         )?;
         self.fit = Some(Arc::new(PointFit {
             sys: Arc::new(sys),
@@ -281,25 +259,20 @@ where
         Ok(warnings)
     }
 
-    /// The whole trajectory from `start` to `goal` (math.md §7), `K + 1` samples.
+    /// The whole trajectory from `start` to `goal` (math.md §7), `K + 1` samples at the step
+    /// `opts.dt` over `opts.duration` (default: the demonstration's, time-scaled).
     ///
     /// # Errors
     /// Not fitted, points of the wrong length or not finite, a step size that diverges, a
     /// rotation that cannot give `R_g`, a degenerate execution for `global`, a result beyond the
     /// memory limit, an overflowing motion, an interruption.
-    pub fn rollout(
-        &self,
-        start: &[f64],
-        goal: &[f64],
-        dt: f64,
-        duration: Option<f64>,
-        opts: &ExecOptions,
-    ) -> Result<Trajectory> {
+    pub fn rollout(&self, start: &[f64], goal: &[f64], opts: &ExecOptions) -> Result<Trajectory> {
         let fit = self.require_fit()?;
         let (s, g) = (self.point(start, "start")?, self.point(goal, "goal")?);
-        opts.check_loop(fit.dims())?;
-        let (tau, steps) = grid(&fit.sys, dt, duration, opts)?;
-        let law = fit.law(&s, &g, &opts.rotation)?;
+        opts.check_loop(Some(fit.dims()))?;
+        let (tau, steps) = grid(&fit.sys, opts)?;
+        let dt = opts.dt;
+        let law = fit.sys.law(&g, &(&g - &s), &opts.rotation)?;
         let (n, d) = (steps + 1, fit.dims());
         check_output_memory(1, n, VALUES_PER_DIM * d, 2)?;
         let mut out = Trajectory {
@@ -310,14 +283,7 @@ where
             acc: memory::zeros(d * n)?,
             phase: memory::zeros(n)?,
         };
-        let mut exec = Execution::start(
-            Arc::clone(&fit.sys),
-            law,
-            s,
-            opts.initial_velocity,
-            tau,
-            opts.integrator,
-        )?;
+        let mut exec = Execution::start(Arc::clone(&fit.sys), law, s, opts, tau, false)?;
         let Trajectory {
             pos,
             vel,
@@ -348,11 +314,9 @@ where
         &self,
         starts: &[f64],
         goals: &[f64],
-        dt: f64,
-        duration: Option<f64>,
         opts: &ExecOptions,
     ) -> Result<Trajectory> {
-        self.batch(starts, goals, None, dt, duration, opts)
+        self.batch(starts, goals, None, opts)
     }
 
     /// [`Dmp::rollout_batch`] with one set of weights per item (policy search): `weights` holds
@@ -366,11 +330,9 @@ where
         starts: &[f64],
         goals: &[f64],
         weights: &[f64],
-        dt: f64,
-        duration: Option<f64>,
         opts: &ExecOptions,
     ) -> Result<Trajectory> {
-        self.batch(starts, goals, Some(weights), dt, duration, opts)
+        self.batch(starts, goals, Some(weights), opts)
     }
 
     /// A copy with other weights (`N·D` values, `(N, D)` row-major, as
@@ -396,12 +358,19 @@ where
         starts: &[f64],
         goals: &[f64],
         weights: Option<&[f64]>,
-        dt: f64,
-        duration: Option<f64>,
         opts: &ExecOptions,
     ) -> Result<Trajectory> {
         let fit = self.require_fit()?;
         let d = fit.dims();
+        opts.check_loop(Some(d))?;
+        if opts.obstacles.is_some() {
+            return Err(DmpError::InvalidInput {
+                name: "obstacles",
+                reason: "a batch does not avoid obstacles; roll out each item with \
+                         rollout(..., obstacles=...)"
+                    .into(),
+            });
+        }
         if starts.len() % d != 0 || starts.len() != goals.len() {
             return Err(DmpError::InvalidInput {
                 name: "goals",
@@ -429,8 +398,8 @@ where
                 });
             }
         }
-        let (tau, steps) = grid(&fit.sys, dt, duration, opts)?;
-        let n = steps + 1;
+        let (tau, steps) = grid(&fit.sys, opts)?;
+        let (n, dt) = (steps + 1, opts.dt);
         check_output_memory(b, n, VALUES_PER_DIM * d, 2)?;
         if weights.is_some() {
             // each item's system: its weights, and a copy of the basis and initial velocity
@@ -461,8 +430,8 @@ where
             let item = (|| {
                 let s = self.point(&starts[i * d..(i + 1) * d], "starts")?;
                 let g = self.point(&goals[i * d..(i + 1) * d], "goals")?;
-                let law = fit.law(&s, &g, &opts.rotation)?;
-                Execution::start(sys, law, s, opts.initial_velocity, tau, opts.integrator)
+                let law = fit.sys.law(&g, &(&g - &s), &opts.rotation)?;
+                Execution::start(sys, law, s, opts, tau, false)
             })()
             .map_err(|e| DmpError::InvalidInput {
                 name: "starts/goals",
@@ -516,17 +485,9 @@ where
         let fit = self.require_fit()?;
         let (s, g) = (self.point(start, "start")?, self.point(goal, "goal")?);
         let tau = opts.tau_or(fit.sys.tau_demo)?;
-        opts.check_loop(fit.dims())?;
-        let law = fit.law(&s, &g, &opts.rotation)?;
-        let mut exec = Execution::start(
-            Arc::clone(&fit.sys),
-            law,
-            s.clone(),
-            opts.initial_velocity,
-            tau,
-            opts.integrator,
-        )?;
-        exec.phase_stop = opts.phase_stop;
+        opts.check_loop(Some(fit.dims()))?;
+        let law = fit.sys.law(&g, &(&g - &s), &opts.rotation)?;
+        let exec = Execution::start(Arc::clone(&fit.sys), law, s.clone(), opts, tau, true)?;
         Ok(Runner {
             fit: Arc::clone(fit),
             exec,
@@ -535,9 +496,7 @@ where
             goal: g,
             rotation: opts.rotation.clone(),
             goal_filter: opts.goal_filter,
-            goal_work: opts
-                .goal_filter
-                .map(|_| Box::new(GoalWork::new(fit.sys.dim()))),
+            goal_work: GoalWork::new(fit.sys.dim()),
             obstacles: opts.obstacles.clone(),
         })
     }
@@ -558,12 +517,14 @@ where
     pub(crate) goal: Vector<D>,
     pub(crate) rotation: RotationSpec,
     pub(crate) goal_filter: Option<f64>,
-    /// The goal filter's work space (allocated at the start, so steps do not allocate).
-    pub(crate) goal_work: Option<Box<GoalWork<D>>>,
+    /// The work space of a goal change (allocated at the start, so steps and goal changes do
+    /// not allocate).
+    pub(crate) goal_work: GoalWork<D>,
     pub(crate) obstacles: Option<Arc<Obstacles>>,
 }
 
-/// A goal filter's next goal and law and the vectors that compute them.
+/// The next goal of a goal change or a goal filter (its law goes into the execution's spare)
+/// and the vectors that compute its law.
 #[derive(Clone, Debug)]
 pub(crate) struct GoalWork<D: Dim>
 where
@@ -571,8 +532,6 @@ where
 {
     pub(crate) goal: Vector<D>,
     new: Vector<D>,
-    demo: Vector<D>,
-    pub(crate) law: Law<D>,
     work: LawWork<D>,
 }
 
@@ -584,9 +543,7 @@ where
         let z = crate::linalg::zeros(d);
         GoalWork {
             goal: z.clone(),
-            new: z.clone(),
-            demo: z,
-            law: Law::zeros(d),
+            new: z,
             work: LawWork::new(d),
         }
     }
@@ -635,21 +592,25 @@ where
             stop_error2,
             coupling,
         };
-        self.exec.step_fed(dt, &fb, self.obstacles.as_deref())?;
+        self.exec.begin();
+        if let Err(e) = self.exec.step_fed(dt, &fb, self.obstacles.as_deref()) {
+            self.exec.rollback();
+            return Err(e);
+        }
+        self.exec.finish(overflow_in_step)?;
         if next {
-            if let Err(e) = self.apply_next_goal() {
-                self.exec.undo_step();
-                return Err(e);
-            }
+            self.exec.install_spare();
+            self.exec.finish(overflow_at_goal)?;
+            self.goal_now.copy_from(&self.goal_work.goal);
         }
         Ok(())
     }
 
-    /// With a goal filter, the goal of the next step and its law, computed into the filter's
-    /// work space before anything changes (the law may be refused):
+    /// With a goal filter, the goal of the next step (into the goal work space) and its law
+    /// (into the execution's spare), computed before anything changes (the law may be refused):
     /// `g_c + (g − g_c)e^{−α_g dt/τ}` (math.md §11). `true` when there is a new goal.
     pub(crate) fn next_goal(&mut self, dt: f64) -> Result<bool> {
-        let (Some(alpha_g), Some(w)) = (self.goal_filter, self.goal_work.as_deref_mut()) else {
+        let Some(alpha_g) = self.goal_filter else {
             return Ok(false);
         };
         if self.goal_now == self.goal {
@@ -657,23 +618,23 @@ where
         }
         check_positive("dt", dt)?;
         let decay = (-alpha_g * dt / self.exec.tau).exp();
+        let w = &mut self.goal_work;
         w.goal.copy_from(&self.goal);
         w.goal.axpy(decay, &self.goal_now, 1.0);
         w.goal.axpy(-decay, &self.goal, 1.0);
-        self.fit.law_into(&self.start, &self.rotation, w)?;
+        self.law_into_spare()?;
         Ok(true)
     }
 
-    /// Makes the goal and law of [`Runner::next_goal`] the ones in use; on error (the state
-    /// would overflow under the new law) nothing changes.
-    pub(crate) fn apply_next_goal(&mut self) -> Result<()> {
-        let w = self
-            .goal_work
+    /// The law from the start to the goal work space's goal, into the execution's spare.
+    fn law_into_spare(&mut self) -> Result<()> {
+        let spare = self
+            .exec
+            .spare
             .as_deref_mut()
-            .expect("a goal filter has its work space");
-        self.exec.swap_law(&mut w.law)?;
-        self.goal_now.copy_from(&w.goal);
-        Ok(())
+            .expect("a runner's execution has a spare law");
+        self.fit
+            .law_into(&self.start, &self.rotation, &mut self.goal_work, spare)
     }
 
     /// `‖ỹ − y‖²` of phase stopping (0 when off), `y` the measured or the runner's own.
@@ -690,17 +651,33 @@ where
     /// Changes the goal (math.md §7): the law is recomputed from the original start and the new
     /// goal; position and velocity stay continuous. With a goal filter (math.md §11) only the
     /// commanded goal changes, and the goal in use follows it step by step. On error nothing
-    /// changes.
+    /// changes. Does not allocate.
     pub fn set_goal(&mut self, goal: &[f64]) -> Result<()> {
-        check_point(goal, self.fit.dims(), "goal")?;
-        let g = vector_from(self.fit.sys.dim(), goal);
-        let law = self.fit.law(&self.start, &g, &self.rotation)?;
+        self.prepare_goal(goal)?;
         if self.goal_filter.is_none() {
-            self.exec.set_law(law, None)?;
-            self.goal_now = g.clone();
+            self.exec.begin();
+            self.exec.install_spare();
+            self.exec.finish(overflow_at_goal)?;
         }
-        self.goal = g;
+        self.commit_goal();
         Ok(())
+    }
+
+    /// The first half of [`Runner::set_goal`]: `goal` checked, and its law computed into the
+    /// execution's spare (refused here if it would be), nothing in use changed.
+    pub(crate) fn prepare_goal(&mut self, goal: &[f64]) -> Result<()> {
+        check_point(goal, self.fit.dims(), "goal")?;
+        self.goal_work.goal.copy_from_slice(goal);
+        self.law_into_spare()
+    }
+
+    /// The second half of [`Runner::set_goal`], once its law is installed (without a goal
+    /// filter): the prepared goal becomes the commanded one (and the one in use).
+    pub(crate) fn commit_goal(&mut self) {
+        if self.goal_filter.is_none() {
+            self.goal_now.copy_from(&self.goal_work.goal);
+        }
+        self.goal.copy_from(&self.goal_work.goal);
     }
 
     /// The dimension `D`.
@@ -754,3 +731,442 @@ where
 
 /// A DMP of any dimension, fixed when it is fitted.
 pub type DynDmp = Dmp<Dyn>;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::basis::phase_decay;
+    use crate::formulation::Scaling;
+    use crate::named::{Formulation, InitialVelocity, Integrator};
+    use crate::rotation::scaling_rotation;
+    use nalgebra::{Matrix3, Vector3};
+
+    /// Demonstration step (s) and length: 1.2 s at 250 Hz.
+    const DT: f64 = 0.004;
+    const SAMPLES: usize = 301;
+    /// Training error of 25 LWR kernels on this 1.2 s, 0.6 m demo (observed 7.9e-3 m).
+    const REPRODUCTION_TOL: f64 = 1.2e-2;
+    /// math.md §8 holds to round-off: ~300 steps on O(1) states (observed below 1e-15).
+    const IDENTITY_TOL: f64 = 1e-12;
+    /// `K` equal decay factors against one `exp` (math.md §11 goal filter): a few ulps per step.
+    const FILTER_TOL: f64 = 1e-12;
+    /// After 10 time constants of the attractor the motion rests at its goal.
+    const SETTLED_TOL: f64 = 1e-6;
+    const ALPHA_Z: f64 = 40.0;
+    const BETA_Z: f64 = 10.0;
+    const ALPHA_X: f64 = 4.0;
+    const FORMULATIONS: [Formulation; 3] =
+        [Formulation::Original, Formulation::Bio, Formulation::Global];
+
+    /// A curved 3-D minimum-jerk motion at rest at both ends, start and goal differing in every
+    /// coordinate: `(t, y)` with `y` row-major `(T, 3)`.
+    fn demo() -> (Vec<f64>, Vec<f64>) {
+        let t: Vec<f64> = (0..SAMPLES).map(|k| k as f64 * DT).collect();
+        let tf = t[SAMPLES - 1];
+        let y = t
+            .iter()
+            .flat_map(|&s| {
+                let u = s / tf;
+                let m = u * u * u * (10.0 - 15.0 * u + 6.0 * u * u);
+                let bump = (std::f64::consts::PI * m).sin();
+                [
+                    -0.2 + 0.4 * m,
+                    0.1 + 0.3 * m + 0.1 * bump,
+                    0.3 - 0.2 * m + 0.05 * bump,
+                ]
+            })
+            .collect();
+        (t, y)
+    }
+
+    fn fitted(f: Formulation) -> PositionDmp {
+        let cfg = DmpConfig::builder()
+            .n_kernels(25)
+            .gains(ALPHA_Z, BETA_Z)
+            .alpha_x(ALPHA_X)
+            .formulation(f)
+            .build()
+            .unwrap();
+        let (t, y) = demo();
+        let mut dmp = PositionDmp::new(cfg);
+        dmp.fit(&t, &y, None, None, None).unwrap();
+        dmp
+    }
+
+    fn opts(integrator: Integrator) -> ExecOptions {
+        ExecOptions {
+            dt: DT,
+            integrator,
+            ..ExecOptions::default()
+        }
+    }
+
+    fn rows(v: &[f64]) -> Vec<Vector3<f64>> {
+        v.chunks(3).map(Vector3::from_column_slice).collect()
+    }
+
+    /// `u` of math.md §8 (bio): `τ²ü + α_zτu̇ + α_zβ_z u = α_zβ_z x`, `u(0) = 1`, `u̇(0) = 0`,
+    /// integrated with the scheme of the rollout.
+    fn bio_u(integrator: Integrator, tau: f64, steps: usize) -> Vec<f64> {
+        let (az, bz, ax) = (ALPHA_Z, BETA_Z, ALPHA_X);
+        let rhs = |u: f64, v: f64, x: f64| az * (bz * (0.0 - u) - v) + az * bz * x;
+        let (mut u, mut v, mut x) = (1.0f64, 0.0f64, 1.0f64);
+        let h = DT / tau;
+        let mut out = Vec::with_capacity(steps + 1);
+        for _ in 0..=steps {
+            out.push(u);
+            let x1 = x * phase_decay(ax, DT, tau);
+            let xh = x * phase_decay(ax, 0.5 * DT, tau);
+            match integrator {
+                Integrator::Euler => {
+                    let r = rhs(u, v, x);
+                    u += v * h;
+                    v += r * h;
+                }
+                Integrator::Rk4 => {
+                    let r1 = rhs(u, v, x);
+                    let (u2, v2) = (u + v * 0.5 * h, v + r1 * 0.5 * h);
+                    let r2 = rhs(u2, v2, xh);
+                    let (u3, v3) = (u + v2 * 0.5 * h, v + r2 * 0.5 * h);
+                    let r3 = rhs(u3, v3, xh);
+                    let (u4, v4) = (u + v3 * h, v + r3 * h);
+                    let r4 = rhs(u4, v4, x1);
+                    u += (v + 2.0 * v2 + 2.0 * v3 + v4) * h / 6.0;
+                    v += (r1 + 2.0 * r2 + 2.0 * r3 + r4) * h / 6.0;
+                }
+            }
+            x = x1;
+        }
+        out
+    }
+
+    /// Everything a caller can read of a runner, as bits.
+    fn snapshot(r: &PositionRunner) -> Vec<u64> {
+        let mut st = [0.0; 10];
+        r.write_state(&mut st);
+        st.iter()
+            .chain(&[r.time()])
+            .chain(r.goal().iter())
+            .chain(r.current_goal().iter())
+            .map(|v| v.to_bits())
+            .collect()
+    }
+
+    #[test]
+    fn a_reproduction_from_the_demos_own_start_and_goal_tracks_the_demo() {
+        let (_, y) = demo();
+        let demo_rows = rows(&y);
+        for f in FORMULATIONS {
+            let dmp = fitted(f);
+            let fit = dmp.fitted().unwrap();
+            let tr = dmp
+                .rollout(
+                    fit.start.as_slice(),
+                    fit.goal.as_slice(),
+                    &opts(Integrator::Rk4),
+                )
+                .unwrap();
+            // the demo's own time grid: T_d/dt samples past the first (math.md §7)
+            assert_eq!(tr.t.len(), SAMPLES, "{f:?}");
+            let p = rows(&tr.pos);
+            assert_eq!(p[0], demo_rows[0], "{f:?}: the rollout starts at the start");
+            let dev = p
+                .iter()
+                .zip(&demo_rows)
+                .map(|(a, b)| (a - b).norm())
+                .fold(0.0, f64::max);
+            assert!(dev < REPRODUCTION_TOL, "{f:?}: {dev:e}");
+        }
+    }
+
+    #[test]
+    fn generalised_rollouts_are_transforms_of_the_reproduction() {
+        // math.md §8, with the planar R_g (estimated demo plane) for `global`
+        let (start, goal) = (Vector3::new(0.5, -0.3, 0.2), Vector3::new(-0.1, 0.4, 0.9));
+        let tau = 1.7;
+        for f in FORMULATIONS {
+            let dmp = fitted(f);
+            let fit = dmp.fitted().unwrap();
+            let (y0d, gd) = (fit.start, fit.goal);
+            for integrator in [Integrator::Euler, Integrator::Rk4] {
+                for iv in [InitialVelocity::Zero, InitialVelocity::Demo] {
+                    let o = ExecOptions {
+                        tau: Some(tau),
+                        initial_velocity: iv,
+                        rotation: RotationSpec::Planar {
+                            exec_normal: Vector3::new(0.2, 0.1, 1.0),
+                            demo_normal: None,
+                        },
+                        ..opts(integrator)
+                    };
+                    // the reproduction: R_g = I (math.md §8), whatever the mode of `o`
+                    let own = ExecOptions {
+                        rotation: RotationSpec::Free,
+                        ..o.clone()
+                    };
+                    let r = rows(
+                        &dmp.rollout(y0d.as_slice(), gd.as_slice(), &own)
+                            .unwrap()
+                            .pos,
+                    );
+                    let p = rows(
+                        &dmp.rollout(start.as_slice(), goal.as_slice(), &o)
+                            .unwrap()
+                            .pos,
+                    );
+                    let predicted: Vec<Vector3<f64>> = match f {
+                        Formulation::Global => {
+                            let Scaling::Dense(m) =
+                                fit.sys.law(&goal, &(goal - start), &o.rotation).unwrap().m
+                            else {
+                                panic!("global scales by a dense s_g R_g")
+                            };
+                            // the law's s_g R_g is the public R_g of math.md §5 times s_g
+                            let (nd, n) = (gd - y0d, goal - start);
+                            let rg = scaling_rotation(
+                                &nd,
+                                &n,
+                                &o.rotation,
+                                fit.sys.plane_normal.as_ref(),
+                            )
+                            .unwrap();
+                            assert!((m - rg * (n.norm() / nd.norm())).amax() < IDENTITY_TOL);
+                            r.iter().map(|rk| start + m * (rk - y0d)).collect()
+                        }
+                        Formulation::Original => {
+                            let s =
+                                Matrix3::from_diagonal(&(goal - start).component_div(&(gd - y0d)));
+                            r.iter().map(|rk| start + s * (rk - y0d)).collect()
+                        }
+                        Formulation::Bio => {
+                            let u = bio_u(integrator, tau, r.len() - 1);
+                            let d = (goal - start) - (gd - y0d);
+                            r.iter()
+                                .zip(&u)
+                                .map(|(rk, uk)| rk + (goal - gd) - d * *uk)
+                                .collect()
+                        }
+                    };
+                    let dev = p
+                        .iter()
+                        .zip(&predicted)
+                        .map(|(a, b)| (a - b).norm())
+                        .fold(0.0, f64::max);
+                    assert!(dev < IDENTITY_TOL, "{f:?} {integrator:?} {iv:?}: {dev:e}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_goal_change_keeps_position_and_velocity_continuous() {
+        let (start, goal, new_goal) = ([0.0, 0.0, 0.0], [0.4, 0.3, -0.2], [-0.3, 0.5, 0.4]);
+        for f in FORMULATIONS {
+            let dmp = fitted(f);
+            let fit = dmp.fitted().unwrap();
+            for integrator in [Integrator::Euler, Integrator::Rk4] {
+                let mut run = dmp.start(&start, &goal, &opts(integrator)).unwrap();
+                for _ in 0..100 {
+                    run.step(DT).unwrap();
+                }
+                let (mut before, mut after) = ([0.0; 10], [0.0; 10]);
+                run.write_state(&mut before);
+                let t = run.time();
+                run.set_goal(&new_goal).unwrap();
+                run.write_state(&mut after);
+                // math.md §7: y and z are kept; the acceleration follows the new law
+                assert_eq!(before[..6], after[..6], "{f:?} {integrator:?}");
+                assert_ne!(before[6..9], after[6..9], "{f:?} {integrator:?}");
+                assert_eq!((run.time(), run.phase()), (t, before[9]));
+                assert_eq!(run.goal().as_slice(), &new_goal);
+                // the law of a fresh start from the original start to the new goal
+                let (s, g) = (Vector3::from(start), Vector3::from(new_goal));
+                assert_eq!(
+                    run.exec.law,
+                    fit.sys.law(&g, &(g - s), &RotationSpec::Free).unwrap()
+                );
+                // and the motion settles at the new goal
+                for _ in 0..3000 {
+                    run.step(DT).unwrap();
+                }
+                let miss = (run.pos() - g).norm();
+                assert!(miss < SETTLED_TOL, "{f:?} {integrator:?}: {miss:e}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_refused_step_changes_nothing() {
+        for f in FORMULATIONS {
+            let dmp = fitted(f);
+            let o = ExecOptions {
+                goal_filter: Some(8.0),
+                ..opts(Integrator::Rk4)
+            };
+            let mut run = dmp.start(&[0.0; 3], &[0.4, 0.3, -0.2], &o).unwrap();
+            for k in 0..40 {
+                let c = [0.5, -1.0, 2.0];
+                run.step_with(DT, None, None, None, (k % 3 == 0).then_some(&c[..]))
+                    .unwrap();
+            }
+            // a goal the filter is moving toward: each refused step must also keep its law
+            run.set_goal(&[0.1, 0.6, 0.2]).unwrap();
+            run.step(DT).unwrap();
+            let untouched = run.clone();
+            let before = snapshot(&run);
+            let huge = [1e306; 3];
+            let refused: [(&str, Result<()>); 9] = [
+                ("dt = NaN", run.step(f64::NAN)),
+                ("dt = 0", run.step(0.0)),
+                ("an unstable dt", run.step(1e3)),
+                (
+                    "NaN coupling",
+                    run.step_with(DT, None, None, None, Some(&[f64::NAN, 0.0, 0.0])),
+                ),
+                (
+                    "short y",
+                    run.step_with(DT, Some(&[0.0, 0.0]), None, None, None),
+                ),
+                (
+                    "infinite yd",
+                    run.step_with(DT, None, Some(&[0.0, f64::INFINITY, 0.0]), None, None),
+                ),
+                (
+                    "NaN actual",
+                    run.step_with(DT, None, None, Some(&[f64::NAN; 3]), None),
+                ),
+                // finite, but α_zβ_z(g − y) leaves the floating-point range
+                (
+                    "an overflowing y",
+                    run.step_with(DT, Some(&huge), None, None, None),
+                ),
+                (
+                    "an overflowing coupling",
+                    run.step_with(DT, None, None, None, Some(&[f64::MAX; 3])),
+                ),
+            ];
+            for (what, r) in refused {
+                assert!(r.is_err(), "{f:?}: {what} was accepted");
+            }
+            assert_eq!(snapshot(&run), before, "{f:?}");
+            assert_eq!(run.exec.law, untouched.exec.law, "{f:?}");
+            // and it goes on exactly as a runner that was never refused anything
+            let mut twin = untouched;
+            for _ in 0..50 {
+                run.step(DT).unwrap();
+                twin.step(DT).unwrap();
+                assert_eq!(snapshot(&run), snapshot(&twin), "{f:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_refused_goal_change_changes_nothing() {
+        for f in FORMULATIONS {
+            let dmp = fitted(f);
+            let mut run = dmp
+                .start(&[0.0; 3], &[0.4, 0.3, -0.2], &opts(Integrator::Euler))
+                .unwrap();
+            for _ in 0..30 {
+                run.step(DT).unwrap();
+            }
+            let untouched = run.clone();
+            let before = snapshot(&run);
+            assert!(run.set_goal(&[0.0, f64::NAN, 0.0]).is_err());
+            assert!(run.set_goal(&[0.0, 0.0]).is_err());
+            // a law whose right-hand side overflows at once: taken back (math.md §7 "Never NaN")
+            let e = run.set_goal(&[1e308, -1e308, 1e308]).unwrap_err();
+            assert!(matches!(e, DmpError::NotFinite(_)), "{f:?}: {e}");
+            assert_eq!(snapshot(&run), before, "{f:?}");
+            assert_eq!(run.exec.law, untouched.exec.law, "{f:?}");
+            let mut twin = untouched;
+            for _ in 0..20 {
+                run.step(DT).unwrap();
+                twin.step(DT).unwrap();
+            }
+            assert_eq!(snapshot(&run), snapshot(&twin), "{f:?}");
+        }
+    }
+
+    #[test]
+    fn a_goal_filter_moves_the_goal_exponentially() {
+        // math.md §11: τġ = α_g(g_c − g), exact over each step
+        let (alpha_g, tau) = (6.0, 1.5);
+        let (start, g0, gc) = (
+            Vector3::new(0.0, 0.0, 0.0),
+            Vector3::new(0.4, 0.3, -0.2),
+            Vector3::new(-0.2, 0.5, 0.3),
+        );
+        for f in FORMULATIONS {
+            let dmp = fitted(f);
+            let fit = dmp.fitted().unwrap();
+            let o = ExecOptions {
+                tau: Some(tau),
+                goal_filter: Some(alpha_g),
+                ..opts(Integrator::Rk4)
+            };
+            let mut run = dmp.start(start.as_slice(), g0.as_slice(), &o).unwrap();
+            for _ in 0..20 {
+                run.step(DT).unwrap();
+            }
+            let (mut before, mut after) = ([0.0; 10], [0.0; 10]);
+            run.write_state(&mut before);
+            run.set_goal(gc.as_slice()).unwrap();
+            run.write_state(&mut after);
+            // only the commanded goal changed: position, velocity and acceleration are kept
+            assert_eq!(before, after, "{f:?}");
+            assert_eq!((*run.goal(), *run.current_goal()), (gc, g0));
+            for k in 1..=400 {
+                run.step(DT).unwrap();
+                let want = gc + (g0 - gc) * (-alpha_g * k as f64 * DT / tau).exp();
+                let miss = (run.current_goal() - want).norm();
+                assert!(
+                    miss <= FILTER_TOL * (g0 - gc).norm(),
+                    "{f:?} step {k}: {miss:e}"
+                );
+                // the law in use is a fresh start's from the original start to the filtered goal
+                let g = *run.current_goal();
+                assert_eq!(
+                    run.exec.law,
+                    fit.sys.law(&g, &(g - start), &RotationSpec::Free).unwrap()
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn a_batch_equals_its_single_rollouts_bit_for_bit() {
+        let starts = [0.0, 0.0, 0.0, 0.1, -0.2, 0.3, -0.4, 0.2, 0.0];
+        let goals = [0.4, 0.3, -0.2, 0.5, 0.5, 0.5, 0.0, -0.3, 0.6];
+        for f in FORMULATIONS {
+            let dmp = fitted(f);
+            for integrator in [Integrator::Euler, Integrator::Rk4] {
+                let o = ExecOptions {
+                    tau: Some(0.9),
+                    initial_velocity: InitialVelocity::Demo,
+                    ..opts(integrator)
+                };
+                let b = dmp.rollout_batch(&starts, &goals, &o).unwrap();
+                let n = b.t.len();
+                for i in 0..3 {
+                    let one = dmp
+                        .rollout(&starts[3 * i..3 * i + 3], &goals[3 * i..3 * i + 3], &o)
+                        .unwrap();
+                    let item = 3 * n * i..3 * n * (i + 1);
+                    assert_eq!((&one.t, &one.phase), (&b.t, &b.phase));
+                    assert_eq!(one.pos, b.pos[item.clone()], "{f:?} {integrator:?} {i}");
+                    assert_eq!(one.vel, b.vel[item.clone()]);
+                    assert_eq!(one.acc, b.acc[item]);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_position_is_a_position_and_other_dimensions_are_values() {
+        assert_eq!(quantity::<U3>(), Quantity::Position);
+        assert_eq!(quantity::<Dyn>(), Quantity::Values);
+        let dmp = fitted(Formulation::Global);
+        assert_eq!(dmp.fitted().unwrap().sys.quantity, Quantity::Position);
+    }
+}

@@ -8,7 +8,8 @@ use crate::constants::{
     CUSTOM_DIRECTION_TOL, CUSTOM_ORTHONORMAL_TOL, FREE_PARALLEL_TOL, PLANAR_PROJECTION_TOL,
     PLANAR_TURN_TOL, WORKBENCH_FALLBACK_TOL, WORKBENCH_IDENTITY_TOL,
 };
-use crate::error::{show, DmpError, Result};
+use crate::display::show;
+use crate::error::{DmpError, Result};
 use crate::linalg::{Alloc, DefaultAllocator, Matrix, Vector};
 use crate::so3::rodrigues;
 
@@ -110,6 +111,37 @@ impl RotationSpec {
 /// `R_g` for unit directions `n_d` (demonstration) and `n` (execution) (math.md §5).
 /// `demo_plane_normal` is the normal estimated from the demo, used by `Planar` without an
 /// explicit `demo_normal`.
+///
+/// # Examples
+///
+/// Every mode gives a proper rotation taking `n_d` to `n`; `workbench` turns about an axis
+/// of the bisecting plane as close as it can to the table's normal (eqs. 22–23).
+///
+/// ```
+/// use dmpkit_core::{scaling_rotation, RotationSpec};
+/// use nalgebra::{Matrix3, Vector3};
+///
+/// let n_d = Vector3::new(1.0, 0.0, 0.0);
+/// let n = Vector3::new(0.0, 0.6, 0.8);
+/// for spec in [
+///     RotationSpec::Free,
+///     RotationSpec::Workbench { normal: Vector3::z() },
+///     RotationSpec::Planar { exec_normal: Vector3::x(), demo_normal: Some(Vector3::z()) },
+/// ] {
+///     let r = scaling_rotation(&n_d, &n, &spec, None)?;
+///     assert!((r * n_d - n).norm() < 1e-12); // R_g n_d = n
+///     assert!((r.transpose() * r - Matrix3::identity()).amax() < 1e-12); // RᵀR = I
+///     assert!((r.determinant() - 1.0).abs() < 1e-12); // a rotation, not a reflection
+/// }
+/// // the minimal rotation turns about n_d × n and leaves that axis where it is
+/// let free = scaling_rotation(&n_d, &n, &RotationSpec::Free, None)?;
+/// let axis = n_d.cross(&n).normalize();
+/// assert!((free * axis - axis).norm() < 1e-12);
+/// // a planar mode needs the demonstration's plane: here none is known
+/// let planar = RotationSpec::Planar { exec_normal: Vector3::x(), demo_normal: None };
+/// assert!(scaling_rotation(&n_d, &n, &planar, None).is_err());
+/// # Ok::<(), dmpkit_core::DmpError>(())
+/// ```
 pub fn scaling_rotation(
     n_d: &Vector3<f64>,
     n: &Vector3<f64>,

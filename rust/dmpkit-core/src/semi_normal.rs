@@ -1,5 +1,5 @@
 //! Least squares (math.md §6, `train = "ls"`) by the corrected semi-normal equations: the fast
-//! path of [`crate::least_squares::solve`] for well-conditioned systems.
+//! path of the least-squares solve for well-conditioned systems.
 //!
 //! The banded Gram matrix `G = ΦᵀΦ + λI` is accumulated sample by sample (each sample adds the
 //! outer product of its few non-negligible kernel values: O(T·b²/2) multiply-adds that
@@ -11,10 +11,10 @@
 //! one or two steps give the accuracy of the QR solve. Above it, or when the Cholesky breaks down,
 //! `None` sends the caller to the Givens QR.
 
+use crate::banded::{normalise, window, Banded};
 use crate::basis::Basis;
 use crate::error::Result;
 use crate::interrupt::Ticker;
-use crate::least_squares::{normalise, Banded};
 
 /// Widest row whose Gram loop is compiled for its width (the default kernel width gives windows
 /// of about 13 kernels at any number of kernels); wider rows take the general loop.
@@ -63,7 +63,7 @@ impl Rows {
         let mut width = 1;
         for (k, &xk) in x.iter().enumerate() {
             ticker.tick(k)?;
-            let (lo, hi, m) = crate::least_squares::window(basis, xk, &mut hint);
+            let (lo, hi, m) = window(basis, xk, &mut hint);
             if args.is_empty() {
                 // sized from the first window (they are all about as wide)
                 args = crate::memory::with_capacity(t.saturating_mul(hi - lo + 2))?;

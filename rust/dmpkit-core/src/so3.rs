@@ -68,6 +68,26 @@ impl Quat {
     }
 
     /// Checks a user quaternion (finite, norm ≥ [`QUAT_MIN_NORM`]) and normalises it (math.md §1).
+    ///
+    /// # Examples
+    ///
+    /// ```
+    /// use dmpkit_core::{DmpError, Quat};
+    ///
+    /// let q = Quat::checked_unit([2.0, 0.0, 0.0, 2.0], "q")?;
+    /// let h = std::f64::consts::FRAC_1_SQRT_2;
+    /// assert!((q.w - h).abs() < 1e-15 && (q.v.z - h).abs() < 1e-15);
+    /// assert!((q.norm() - 1.0).abs() < 1e-15);
+    /// // scaled by its largest component first: a huge quaternion neither overflows nor vanishes
+    /// let big = Quat::checked_unit([1e300, 0.0, 1e300, 0.0], "q")?;
+    /// assert!((big.w - h).abs() < 1e-15 && (big.v.y - h).abs() < 1e-15);
+    /// // a zero (or too short) quaternion has no direction, a non-finite one no value
+    /// for bad in [[0.0; 4], [1e-9, 0.0, 0.0, 0.0], [f64::NAN, 0.0, 0.0, 1.0]] {
+    ///     let e = Quat::checked_unit(bad, "q_goal").unwrap_err();
+    ///     assert!(matches!(e, DmpError::InvalidInput { name: "q_goal", .. }));
+    /// }
+    /// # Ok::<(), DmpError>(())
+    /// ```
     pub fn checked_unit(a: [f64; 4], name: &'static str) -> Result<Quat> {
         if a.iter().any(|c| !c.is_finite()) {
             return Err(DmpError::InvalidInput {

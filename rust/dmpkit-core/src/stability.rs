@@ -1,9 +1,11 @@
 //! Step sizes for which Euler and RK4 stay stable on the transformation system (math.md §7 leaves
 //! the step size to the caller; an exploding or NaN trajectory is never a useful answer).
 
-use crate::config::{check_positive, Gains};
-use crate::error::{show, DmpError, Result};
-use crate::options::Integrator;
+use crate::checks::check_positive;
+use crate::display::show;
+use crate::error::{DmpError, Result};
+use crate::gains::Gains;
+use crate::named::Integrator;
 
 /// Amplification `|R(hμ)|` per step of `integrator` on the linear part of the system,
 /// `d/dt (y, z) = (1/τ) M (y, z)`, `M = [[0, 1], [−α_zβ_z, −α_z]]`, for its eigenvalue of largest
@@ -47,7 +49,7 @@ fn amplification(gains: Gains, integrator: Integrator, h: f64) -> f64 {
 
 /// Refuses a step `dt` for which the integration of math.md §7 would diverge (math.md §7 leaves the
 /// step size to the caller; an exploding or NaN trajectory is never a useful answer).
-pub fn check_stable(gains: Gains, integrator: Integrator, dt: f64, tau: f64) -> Result<()> {
+pub(crate) fn check_stable(gains: Gains, integrator: Integrator, dt: f64, tau: f64) -> Result<()> {
     // 1 + 1e-12: the marginal case |R| = 1 (e.g. Euler at dt = 4τ/α_z, critically damped)
     // does not grow; round-off must not turn it into a refusal.
     if amplification(gains, integrator, dt / tau) <= 1.0 + 1e-12 {
@@ -112,7 +114,7 @@ pub fn check_stable(gains: Gains, integrator: Integrator, dt: f64, tau: f64) -> 
 /// A runner's step check: `dt > 0` and stable, skipped when `dt` equals the last step size
 /// checked (`checked`, updated), so a fixed-period control loop pays one comparison per step.
 #[inline]
-pub fn check_step(
+pub(crate) fn check_step(
     checked: &mut f64,
     gains: Gains,
     integrator: Integrator,

@@ -1,27 +1,34 @@
 //! One fitted transformation system of dimension `D` and its time integration (math.md §6–7,
 //! any dimension). Position, orientation (in error coordinates) and the N-D DMP are all instances
-//! of
-//! it.
+//! of it.
 
 use nalgebra::{Dim, Dyn, Vector3};
 
 use crate::basis::{decay_phase, phase_decay, ActivationPlan, Basis};
-use crate::config::{check_positive, DmpConfig, Gains};
+use crate::checks::check_positive;
+use crate::config::DmpConfig;
 use crate::error::{DmpError, Result};
-use crate::formulation::{Formulation, Law, TargetMap};
+use crate::formulation::{Formulation, Law, LawInput, LawWork, Quantity};
+use crate::gains::Gains;
 use crate::linalg::{scaled_norm, Alloc, Columns, DefaultAllocator, Vector};
-use crate::options::{InitialVelocity, Integrator};
+use crate::named::{InitialVelocity, Integrator};
 use crate::rotation::RotationSpec;
 use crate::train::{fit_weights, Stencil};
 
-/// A fitted system: basis, weights and what execution needs of the demonstration.
+/// A fitted transformation system: its basis, its weights and what an execution needs of the
+/// demonstration. Its fields describe the model; executing it is the models' business
+/// ([`crate::Dmp`], [`crate::OrientationDmp`], [`crate::CartesianDmp`]).
 #[derive(Clone, Debug, PartialEq)]
-pub struct Trained<D: Dim>
+pub struct FittedSystem<D: Dim>
 where
     DefaultAllocator: Alloc<D>,
 {
     /// Which law the weights were trained for.
     pub formulation: Formulation,
+    /// What the values are (position, any values, orientation error).
+    pub quantity: Quantity,
+    /// The demonstration's start-to-goal vector: `g_d − y₀,d` (orientation `e_Q,0,d`).
+    pub demo_delta: Vector<D>,
     /// Kernels.
     pub basis: Basis,
     /// `w_i`, one column per kernel.
@@ -40,17 +47,16 @@ where
     pub plane_normal: Option<Vector3<f64>>,
 }
 
-/// What `fit_system` needs besides the curve: the attractor of the demo and the target map.
-pub struct DemoFrame<'a, D: Dim>
+/// What [`fit_system`] needs of the demonstration besides its samples: what the values are, the
+/// attractor `g_d` (0 for the orientation error) and the start-to-goal vector `g_d − y₀,d`
+/// (`e_Q,0,d`), from which each formulation builds its targets (math.md §6).
+pub(crate) struct DemoGeometry<D: Dim>
 where
     DefaultAllocator: Alloc<D>,
 {
-    /// `g_d` (position) or `0` (orientation error).
-    pub goal: Vector<D>,
-    /// How `f` becomes `F_d` for each formulation.
-    pub map: TargetMap<D>,
-    /// Names the quantity in messages ("position", "orientation").
-    pub what: &'a str,
+    pub(crate) quantity: Quantity,
+    pub(crate) goal: Vector<D>,
+    pub(crate) delta: Vector<D>,
 }
 
 /// Work values a fit holds per demonstration sample and dimension (derivatives, targets) and per
@@ -62,7 +68,12 @@ const FIT_VALUES_PER_SAMPLE: u128 = 12;
 /// Refuses a fit before it allocates when its work arrays would exceed the memory limit:
 /// `parts` systems (2 for a Cartesian DMP, fitted at the same time) of `samples` samples in
 /// `dims` dimensions. (Least squares checks its own system once its bandwidth is known.)
-pub fn check_fit_memory(cfg: &DmpConfig, samples: usize, dims: usize, parts: usize) -> Result<()> {
+pub(crate) fn check_fit_memory(
+    cfg: &DmpConfig,
+    samples: usize,
+    dims: usize,
+    parts: usize,
+) -> Result<()> {
     let (t, n) = (samples as u128, cfg.n_kernels as u128);
     let per_sample = FIT_VALUES_PER_SAMPLE_AND_DIM * dims as u128 + FIT_VALUES_PER_SAMPLE;
     let values = (t * per_sample + (dims as u128 + 2) * n) * parts as u128;
@@ -81,7 +92,7 @@ pub fn check_fit_memory(cfg: &DmpConfig, samples: usize, dims: usize, parts: usi
 /// The first coordinate whose absolute weights sum beyond the floating-point range. `F(x)` is a
 /// convex combination of the weights times `x ≤ 1`, so finite sums keep every forcing value
 /// finite; the model file reader applies the same rule.
-pub fn overflowing_weight_column<D: Dim>(weights: &Columns<D>) -> Option<usize>
+pub(crate) fn overflowing_weight_column<D: Dim>(weights: &Columns<D>) -> Option<usize>
 where
     DefaultAllocator: Alloc<D>,
 {
@@ -97,15 +108,15 @@ where
 
 /// Fits one system to the samples `y` (one column per sample) (math.md §6): derivatives, `f_k`,
 /// targets, weights. Optional `y_dot`, `y_ddot` replace the numerical derivatives.
-pub fn fit_system<D: Dim>(
+pub(crate) fn fit_system<D: Dim>(
     cfg: &DmpConfig,
     t: &[f64],
     y: &Columns<D>,
     y_dot: Option<Columns<D>>,
     y_ddot: Option<Columns<D>>,
     tau_demo: Option<f64>,
-    frame: &DemoFrame<D>,
-) -> Result<(Trained<D>, Vec<String>)>
+    demo: DemoGeometry<D>,
+) -> Result<(FittedSystem<D>, Vec<String>)>
 where
     DefaultAllocator: Alloc<D>,
     Vector<D>: Send,
@@ -139,7 +150,7 @@ where
     let extent = largest_sq.sqrt().max(scaled);
     let warnings = cfg
         .formulation
-        .check_encodable(&frame.map, extent, frame.what)?;
+        .check_encodable(demo.quantity, demo.delta.as_slice(), extent)?;
 
     let stencil = Stencil::new(t)?;
     let yd = match y_dot {
@@ -160,7 +171,7 @@ where
     );
     // f_k = τ_d² ÿ_k + α_z τ_d ẏ_k + α_zβ_z (y_k − g_d), overwriting ÿ
     let mut f = ydd;
-    let goal = frame.goal.as_slice();
+    let goal = demo.goal.as_slice();
     let rows = f.as_mut_slice().chunks_exact_mut(dv);
     for ((fk, yk), ydk) in rows.zip(samples()).zip(yd.as_slice().chunks_exact(dv)) {
         for (((fi, yi), ydi), gi) in fk.iter_mut().zip(yk).zip(ydk).zip(goal) {
@@ -169,7 +180,7 @@ where
     }
     ticker.tick(0)?;
     cfg.formulation
-        .targets(&mut f, &x, &frame.map, alpha_z * beta_z);
+        .targets(demo.quantity, &demo.delta, &mut f, &x, cfg.gains);
     ticker.tick(0)?;
     let basis = Basis::new(
         cfg.n_kernels,
@@ -183,7 +194,7 @@ where
         .chain(&basis.centers)
         .all(|v| v.is_finite() && *v > 0.0)
     {
-        return Err(DmpError::NotEncodable(format!(
+        return Err(DmpError::TrainingFailed(format!(
             "the kernels are too narrow to represent: kernel_width = {:e} with {} kernels and \
              alpha_x = {:e} makes a kernel width or centre underflow; use a larger kernel_width, \
              fewer kernels or a smaller alpha_x",
@@ -195,13 +206,13 @@ where
         .column_iter()
         .position(|w| !w.iter().all(|c| c.is_finite()))
     {
-        return Err(DmpError::NotEncodable(format!(
+        return Err(DmpError::TrainingFailed(format!(
             "training produced a non-finite weight for kernel {i}; the demonstration's \
              derivatives overflow (check its units and time stamps)"
         )));
     }
     if let Some(j) = overflowing_weight_column(&weights) {
-        return Err(DmpError::NotEncodable(format!(
+        return Err(DmpError::TrainingFailed(format!(
             "training produced weights too large to use (the absolute values in coordinate {j} \
              sum beyond the floating-point range, so the forcing term could overflow); check the \
              demonstration's units and the gains"
@@ -218,8 +229,10 @@ where
         None
     };
     Ok((
-        Trained {
+        FittedSystem {
             formulation: cfg.formulation,
+            quantity: demo.quantity,
+            demo_delta: demo.delta,
             basis,
             weights,
             gains: cfg.gains,
@@ -234,9 +247,9 @@ where
 }
 
 /// The phases and kernel activations of an execution's steps, shared by a batch (see
-/// [`Trained::step_plan`]).
+/// [`FittedSystem::step_plan`]).
 #[derive(Clone, Debug, Default)]
-pub struct StepPlan {
+pub(crate) struct StepPlan {
     /// Phase at the end of step `k`.
     x1: Vec<f64>,
     /// Phase at the middle of step `k`.
@@ -248,14 +261,14 @@ pub struct StepPlan {
 
 impl StepPlan {
     /// Bytes a plan of `steps` steps holds at most for `kernels` kernels.
-    pub fn bytes(steps: usize, kernels: usize, integrator: Integrator) -> u128 {
+    pub(crate) fn bytes(steps: usize, kernels: usize, integrator: Integrator) -> u128 {
         let evals = 1 + steps as u128 * if integrator == Integrator::Rk4 { 2 } else { 1 };
         // offsets and scale (8 bytes each), entries (16 bytes) per active kernel, phases
         evals * (16 + 16 * kernels as u128) + 16 * steps as u128
     }
 }
 
-/// An iterator of known length (the chain of phases of [`Trained::step_plan`]).
+/// An iterator of known length (the chain of phases of [`FittedSystem::step_plan`]).
 struct Counted<I>(I, usize);
 
 impl<I: Iterator<Item = f64>> Iterator for Counted<I> {
@@ -273,7 +286,7 @@ impl<I: Iterator<Item = f64>> ExactSizeIterator for Counted<I> {}
 /// Integration state of one system: `(y, z, x)` plus the forcing value and right-hand side at
 /// that state, cached so each Euler step evaluates the kernels once and each RK4 step twice.
 #[derive(Clone, Debug, PartialEq)]
-pub struct State<D: Dim>
+pub(crate) struct State<D: Dim>
 where
     DefaultAllocator: Alloc<D>,
 {
@@ -297,7 +310,7 @@ where
 {
     /// Copies `other` into `self` without allocating (`clone_from` of a `Dyn` vector would).
     #[inline]
-    pub fn assign(&mut self, other: &State<D>) {
+    pub(crate) fn assign(&mut self, other: &State<D>) {
         self.y.copy_from(&other.y);
         self.z.copy_from(&other.z);
         self.f.copy_from(&other.f);
@@ -308,7 +321,7 @@ where
 
     /// Whether every component is a finite number.
     #[inline]
-    pub fn is_finite(&self) -> bool {
+    pub(crate) fn is_finite(&self) -> bool {
         self.y
             .iter()
             .chain(self.z.iter())
@@ -321,7 +334,7 @@ where
 /// The work vectors of one RK4 step (stages 2–4, and the forcing value at the half step), kept
 /// by a runner so that stepping never allocates, also in `Dyn` dimensions.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Scratch<D: Dim>
+pub(crate) struct Scratch<D: Dim>
 where
     DefaultAllocator: Alloc<D>,
 {
@@ -350,7 +363,7 @@ where
     DefaultAllocator: Alloc<D>,
 {
     /// Work vectors for dimension `d`.
-    pub fn new(d: D) -> Self {
+    pub(crate) fn new(d: D) -> Self {
         let z = crate::linalg::zeros(d);
         Scratch {
             y2: z.clone(),
@@ -370,7 +383,7 @@ where
     }
 }
 
-impl<D: Dim> Trained<D>
+impl<D: Dim> FittedSystem<D>
 where
     DefaultAllocator: Alloc<D>,
 {
@@ -380,7 +393,7 @@ where
     }
 
     /// A copy with other weights: `w` holds `N·D` values, kernel by kernel (`(N, D)` row-major,
-    /// the layout of [`Trained::weights`]). What the demonstration fixed (basis, gains, τ_d,
+    /// the layout of [`FittedSystem::weights`]). What the demonstration fixed (basis, gains, τ_d,
     /// initial velocity, plane normal) stays; this is how policy search varies a DMP.
     ///
     /// # Errors
@@ -406,7 +419,7 @@ where
                     "kernel {}, coordinate {} is {}: weights must be finite",
                     k / d,
                     k % d,
-                    crate::error::show(w[k])
+                    crate::display::show(w[k])
                 ),
             });
         }
@@ -420,42 +433,66 @@ where
                 ),
             });
         }
-        Ok(Trained {
+        Ok(FittedSystem {
             weights,
             basis: self.basis.clone(),
             initial_velocity: self.initial_velocity.clone(),
+            demo_delta: self.demo_delta.clone(),
             ..*self
         })
     }
 
-    /// The law of math.md §3–4 for an execution (see [`Formulation::law`]).
-    pub fn law(
+    /// The law of math.md §3–4 for an execution with attractor `goal` and start-to-goal
+    /// vector `new` (`g − y₀`; orientation `e_Q,0`), fixed at its start (math.md §7), into
+    /// `law` without allocating (see [`Formulation::law_into`]).
+    pub(crate) fn law_into(
         &self,
-        goal: Vector<D>,
+        goal: &Vector<D>,
         new: &Vector<D>,
-        demo: &Vector<D>,
-        bio_sign: f64,
         rotation: &RotationSpec,
-        what: &str,
-    ) -> Result<Law<D>> {
-        self.formulation.law(
-            self.gains,
+        law: &mut Law<D>,
+        work: &mut LawWork<D>,
+    ) -> Result<()> {
+        let input = LawInput {
+            gains: self.gains,
+            quantity: self.quantity,
             goal,
             new,
-            demo,
-            bio_sign,
+            demo: &self.demo_delta,
             rotation,
-            self.plane_normal.as_ref(),
-            what,
-        )
+            plane_normal: self.plane_normal.as_ref(),
+        };
+        self.formulation.law_into(&input, law, work)
+    }
+
+    /// [`FittedSystem::law_into`] into a new law.
+    pub(crate) fn law(
+        &self,
+        goal: &Vector<D>,
+        new: &Vector<D>,
+        rotation: &RotationSpec,
+    ) -> Result<Law<D>> {
+        let mut law = self.new_law();
+        self.law_into(goal, new, rotation, &mut law, &mut LawWork::new(self.dim()))?;
+        Ok(law)
+    }
+
+    /// A law of this system's formulation and dimension, every value 0.
+    pub(crate) fn new_law(&self) -> Law<D> {
+        Law::zeros(self.dim(), self.formulation)
     }
 
     /// The start state of math.md §7: `y₀`, `x = 1`, `z₀` by `rule`.
-    pub fn initial_state(&self, law: &Law<D>, y0: Vector<D>, rule: InitialVelocity) -> State<D> {
+    pub(crate) fn initial_state(
+        &self,
+        law: &Law<D>,
+        y0: Vector<D>,
+        rule: InitialVelocity,
+    ) -> State<D> {
         let d = self.dim();
         let z = match rule {
             InitialVelocity::Zero => crate::linalg::zeros(d),
-            InitialVelocity::Demo => &law.z0_map * (&self.initial_velocity * self.tau_demo),
+            InitialVelocity::Demo => law.initial_z(&(&self.initial_velocity * self.tau_demo)),
         };
         let mut hint = 0;
         let mut f = crate::linalg::zeros(d);
@@ -475,7 +512,7 @@ where
 
     /// [`Trained::initial_state`] for a runner: refused when it is not finite (a start, goal
     /// or τ so large that the motion leaves the floating-point range at once).
-    pub fn checked_initial_state(
+    pub(crate) fn checked_initial_state(
         &self,
         law: &Law<D>,
         y0: Vector<D>,
@@ -493,15 +530,9 @@ where
         }
     }
 
-    /// Recomputes the cached right-hand side after a law change (goal change).
-    pub fn refresh(&self, law: &Law<D>, s: &mut State<D>) {
-        let State { y, z, f, x, r, .. } = s;
-        law.rhs_into(self.gains, y, z, f, *x, r);
-    }
-
     /// The phase's decay factors over a step of `dt` and over half of it (math.md §7).
     #[inline]
-    pub fn decay_factors(&self, dt: f64, tau: f64) -> (f64, f64) {
+    pub(crate) fn decay_factors(&self, dt: f64, tau: f64) -> (f64, f64) {
         (
             phase_decay(self.alpha_x, dt, tau),
             phase_decay(self.alpha_x, 0.5 * dt, tau),
@@ -510,30 +541,16 @@ where
 
     /// The phases at the end and (for RK4) the middle of a step from `x` (math.md §7).
     #[inline]
-    pub fn step_phases(&self, x: f64, dt: f64, tau: f64) -> (f64, f64) {
+    pub(crate) fn step_phases(&self, x: f64, dt: f64, tau: f64) -> (f64, f64) {
         let (full, half) = self.decay_factors(dt, tau);
         (decay_phase(x, full), decay_phase(x, half))
-    }
-
-    /// Advances `s` by `dt` (math.md §7: forward Euler or RK4, phase exact). Allocation-free.
-    #[inline]
-    pub fn step(
-        &self,
-        law: &Law<D>,
-        integrator: Integrator,
-        s: &mut State<D>,
-        w: &mut Scratch<D>,
-        dt: f64,
-        tau: f64,
-    ) {
-        self.step_decaying(law, integrator, s, w, dt, tau, self.decay_factors(dt, tau));
     }
 
     /// [`Trained::step`] with the decay factors of `dt` already computed (a rollout's steps
     /// share them).
     #[inline]
     #[allow(clippy::too_many_arguments)]
-    pub fn step_decaying(
+    pub(crate) fn step_decaying(
         &self,
         law: &Law<D>,
         integrator: Integrator,
@@ -558,7 +575,7 @@ where
     ///
     /// # Errors
     /// `TooLarge` / `OutOfMemory` when the plan does not fit the memory limit.
-    pub fn step_plan(
+    pub(crate) fn step_plan(
         &self,
         steps: usize,
         dt: f64,
@@ -603,7 +620,7 @@ where
     /// values of [`Trained::step`] bit for bit, without evaluating a kernel.
     #[inline]
     #[allow(clippy::too_many_arguments)]
-    pub fn step_planned(
+    pub(crate) fn step_planned(
         &self,
         law: &Law<D>,
         integrator: Integrator,
@@ -627,7 +644,7 @@ where
     /// and `w.fh` (at its middle, phase `xh`, RK4 only). `h = dt/τ`.
     #[inline]
     #[allow(clippy::too_many_arguments)]
-    pub fn advance(
+    pub(crate) fn advance(
         &self,
         law: &Law<D>,
         integrator: Integrator,
@@ -684,33 +701,10 @@ where
     /// Recomputes the cached right-hand side of `s` with the coupling of `w` (after the state or
     /// the coupling changed at the start of a step).
     #[inline]
-    pub fn refresh_coupled(&self, law: &Law<D>, s: &mut State<D>, w: &Scratch<D>) {
+    pub(crate) fn refresh_coupled(&self, law: &Law<D>, s: &mut State<D>, w: &Scratch<D>) {
         let State { y, z, f, x, r, .. } = s;
         law.rhs_into(self.gains, y, z, f, *x, r);
         add_coupling(w.coupled, &w.coupling, r);
-    }
-
-    /// One runner step (math.md §7) that keeps the state when the result would not be finite.
-    #[inline]
-    #[allow(clippy::too_many_arguments)]
-    pub fn step_checked(
-        &self,
-        law: &Law<D>,
-        integrator: Integrator,
-        s: &mut State<D>,
-        w: &mut Scratch<D>,
-        saved: &mut State<D>,
-        dt: f64,
-        tau: f64,
-    ) -> Result<()> {
-        saved.assign(s);
-        self.step(law, integrator, s, w, dt, tau);
-        if s.is_finite() {
-            Ok(())
-        } else {
-            s.assign(saved);
-            Err(overflow_in_step())
-        }
     }
 }
 
@@ -727,7 +721,7 @@ where
 
 /// A goal change whose new law would make the state leave the floating-point range.
 #[cold]
-pub fn overflow_at_goal() -> DmpError {
+pub(crate) fn overflow_at_goal() -> DmpError {
     DmpError::NotFinite(
         "this goal makes the motion overflow the range of floating-point numbers; the goal is \
          unchanged: check its units"
@@ -737,7 +731,7 @@ pub fn overflow_at_goal() -> DmpError {
 
 /// A step whose new state would leave the floating-point range.
 #[cold]
-pub fn overflow_in_step() -> DmpError {
+pub(crate) fn overflow_in_step() -> DmpError {
     DmpError::NotFinite(
         "the step would leave the range of floating-point numbers (the state overflows); the \
          runner's state is unchanged: check the units of the start, goal and model, and tau"
@@ -745,68 +739,82 @@ pub fn overflow_in_step() -> DmpError {
     )
 }
 
-/// The samples of a `(T, D)` row-major curve as columns (one per sample), with `D` given by
-/// `d` (the model's dimension type).
-pub fn curve<D: Dim>(d: D, values: &[f64]) -> Columns<D>
-where
-    DefaultAllocator: Alloc<D>,
-{
-    let n = values.len() / d.value().max(1);
-    Columns::<D>::from_column_slice_generic(d, Dyn(n), values)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::linalg::columns_from;
     use nalgebra::U3;
 
-    #[test]
-    fn a_step_that_overflows_keeps_the_state() {
+    /// A fitted 3-D system of a smooth curve and its demonstration's start and goal.
+    fn fitted(f: Formulation) -> (FittedSystem<U3>, Vector<U3>, Vector<U3>) {
         let cfg = DmpConfig::builder()
-            .n_kernels(5)
+            .n_kernels(8)
             .gains(40.0, 10.0)
+            .formulation(f)
             .build()
             .unwrap();
-        let t: Vec<f64> = (0..50).map(|k| k as f64 * 0.02).collect();
-        let flat: Vec<f64> = t.iter().flat_map(|&s| [s, s * s, -s]).collect();
-        let y = curve(U3, &flat);
-        let delta: Vector<U3> = y.column(49) - y.column(0);
-        let frame = DemoFrame {
-            goal: y.column(49).into_owned(),
-            map: TargetMap {
-                scale: delta,
-                offset: delta,
-                delta,
-            },
-            what: "position",
+        let t: Vec<f64> = (0..60).map(|k| k as f64 * 0.02).collect();
+        let flat: Vec<f64> = t.iter().flat_map(|&s| [s, s * s, -0.5 * s]).collect();
+        let y = columns_from(U3, &flat);
+        let (y0, g) = (y.column(0).into_owned(), y.column(59).into_owned());
+        let demo = DemoGeometry {
+            quantity: Quantity::Position,
+            goal: g,
+            delta: g - y0,
         };
-        let (sys, _) = fit_system(&cfg, &t, &y, None, None, None, &frame).unwrap();
-        let law = sys
-            .law(
-                frame.goal,
-                &delta,
-                &delta,
-                -1.0,
-                &RotationSpec::Free,
-                "position",
-            )
-            .unwrap();
-        let mut s = sys.initial_state(&law, y.column(0).into_owned(), InitialVelocity::Zero);
-        s.y.x = f64::MAX;
-        s.z.x = f64::MAX;
-        let before = s.clone();
-        let mut w = Scratch::new(U3);
-        let mut saved = s.clone();
-        let e = sys.step_checked(
-            &law,
-            Integrator::Euler,
-            &mut s,
-            &mut w,
-            &mut saved,
-            0.01,
-            1.0,
-        );
-        assert!(matches!(e, Err(DmpError::NotFinite(_))));
-        assert_eq!(s, before);
+        let (sys, _) = fit_system(&cfg, &t, &y, None, None, None, demo).unwrap();
+        (sys, y0, g)
+    }
+
+    #[test]
+    fn a_planned_step_is_a_step_bit_for_bit() {
+        for f in [Formulation::Original, Formulation::Bio, Formulation::Global] {
+            for integ in [Integrator::Euler, Integrator::Rk4] {
+                let (sys, y0, g) = fitted(f);
+                let law = sys.law(&g, &(g - y0), &RotationSpec::Free).unwrap();
+                let (dt, tau) = (0.01, 1.3);
+                let plan = sys.step_plan(20, dt, tau, integ).unwrap();
+                let mut a = sys.initial_state(&law, y0, InitialVelocity::Demo);
+                let mut b = a.clone();
+                let (mut wa, mut wb) = (Scratch::new(U3), Scratch::new(U3));
+                let factors = sys.decay_factors(dt, tau);
+                for k in 0..20 {
+                    sys.step_decaying(&law, integ, &mut a, &mut wa, dt, tau, factors);
+                    sys.step_planned(&law, integ, &mut b, &mut wb, &plan, k, dt / tau);
+                    // every value bit for bit; `hint` only speeds up the kernel walk of an
+                    // unplanned step (a plan walks no kernels, so it keeps the start's)
+                    let values = |s: &State<U3>| (s.y, s.z, s.x.to_bits(), s.f, s.r);
+                    assert_eq!(values(&a), values(&b), "{f:?} {integ:?} step {k}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_start_state_is_at_rest_or_the_mapped_demo_velocity() {
+        let (sys, y0, g) = fitted(Formulation::Global);
+        // from the demo's own start to its own goal, s_g R_g = I: z₀ = τ_d ẏ_d(t₀)
+        let law = sys.law(&g, &(g - y0), &RotationSpec::Free).unwrap();
+        let s = sys.initial_state(&law, y0, InitialVelocity::Demo);
+        let want = sys.initial_velocity * sys.tau_demo;
+        assert!((s.z - want).norm() <= 1e-12 * want.norm());
+        assert_eq!(s.x, 1.0);
+        let rest = sys.initial_state(&law, y0, InitialVelocity::Zero);
+        assert_eq!(rest.z, Vector::<U3>::zeros());
+    }
+
+    #[test]
+    fn with_weights_refuses_what_a_fit_refuses() {
+        let (sys, _, _) = fitted(Formulation::Bio);
+        let n = sys.weights.len();
+        assert!(sys.with_weights(&vec![0.0; n - 1], "w").is_err());
+        let mut w = vec![0.0; n];
+        w[4] = f64::NAN;
+        assert!(sys.with_weights(&w, "w").is_err());
+        w[4] = f64::MAX;
+        w[7] = f64::MAX;
+        assert!(sys.with_weights(&w, "w").is_err());
+        let same = sys.with_weights(sys.weights.as_slice(), "w").unwrap();
+        assert_eq!(same, sys);
     }
 }

@@ -8,7 +8,7 @@ use rayon::prelude::*;
 use crate::basis::Basis;
 use crate::error::Result;
 use crate::linalg::{Alloc, Columns, DefaultAllocator, Vector};
-use crate::options::TrainMethod;
+use crate::named::TrainMethod;
 
 /// The derivative stencil of `numpy.gradient(v, t, axis=0, edge_order=2)` on the time stamps
 /// `t` (math.md §6), formula for formula, including NumPy's uniform-spacing path (taken when

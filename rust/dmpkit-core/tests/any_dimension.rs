@@ -2,8 +2,8 @@
 //! `PositionDmp` bit for bit, and the refusals that are specific to the dimension.
 
 use dmpkit_core::{
-    phase_decay, DmpConfig, DynDmp, ExecOptions, Formulation, InitialVelocity, Integrator,
-    PositionDmp, RotationSpec,
+    free_rotation_nd, phase_decay, DmpConfig, DynDmp, ExecOptions, Formulation, InitialVelocity,
+    Integrator, PositionDmp, RotationSpec,
 };
 use nalgebra::{DMatrix, DVector, Vector3};
 
@@ -94,27 +94,29 @@ fn generalisation_identities_hold_in_any_dimension() {
                 for iv in [InitialVelocity::Zero, InitialVelocity::Demo] {
                     let opts = ExecOptions {
                         tau: Some(tau),
+                        dt: DT,
                         integrator,
                         initial_velocity: iv,
                         ..ExecOptions::default()
                     };
-                    let r = dmp.rollout(y0d, gd, DT, None, &opts).unwrap().pos;
-                    let p = dmp.rollout(&start, &goal, DT, None, &opts).unwrap().pos;
+                    let r = dmp.rollout(y0d, gd, &opts).unwrap().pos;
+                    let p = dmp.rollout(&start, &goal, &opts).unwrap().pos;
                     let (s, g) = (
                         DVector::from_row_slice(&start),
                         DVector::from_row_slice(&goal),
                     );
                     let (a, b) = (DVector::from_row_slice(y0d), DVector::from_row_slice(gd));
                     let u = bio_u(integrator, tau, r.len() / d - 1);
+                    // s_g R_g of math.md §3 (free rotation, math.md §5), from the public R_g
+                    let (dd, dn) = (&b - &a, &g - &s);
+                    let mut rg = DMatrix::zeros(d, d);
+                    free_rotation_nd(&dd.normalize(), &dn.normalize(), &mut rg);
+                    let m = rg * (dn.norm() / dd.norm());
                     let mut dev = 0.0f64;
                     for (k, (rk, pk)) in r.chunks(d).zip(p.chunks(d)).enumerate() {
                         let rk = DVector::from_row_slice(rk);
                         let predicted = match f {
-                            Formulation::Global => {
-                                let fit = dmp.fitted().unwrap();
-                                let m = fit.law(&s, &g, &opts.rotation).unwrap().m;
-                                &s + m * (&rk - &a)
-                            }
+                            Formulation::Global => &s + &m * (&rk - &a),
                             Formulation::Original => {
                                 let ratio = (&g - &s).component_div(&(&b - &a));
                                 &s + ratio.component_mul(&(&rk - &a))
@@ -156,15 +158,16 @@ fn a_three_dimensional_dmp_equals_a_position_dmp_bit_for_bit() {
         ] {
             for integrator in [Integrator::Euler, Integrator::Rk4] {
                 let opts = ExecOptions {
+                    dt: DT,
                     integrator,
                     rotation: rotation.clone(),
                     ..ExecOptions::default()
                 };
-                let a = pos.rollout(&s, &g, DT, None, &opts).unwrap();
-                let b = any.rollout(&s, &g, DT, None, &opts).unwrap();
+                let a = pos.rollout(&s, &g, &opts).unwrap();
+                let b = any.rollout(&s, &g, &opts).unwrap();
                 assert_eq!(a, b, "{f:?} {rotation:?} {integrator:?}");
-                let ba = pos.rollout_batch(&starts, &goals, DT, None, &opts).unwrap();
-                let bb = any.rollout_batch(&starts, &goals, DT, None, &opts).unwrap();
+                let ba = pos.rollout_batch(&starts, &goals, &opts).unwrap();
+                let bb = any.rollout_batch(&starts, &goals, &opts).unwrap();
                 assert_eq!(ba, bb);
                 assert_eq!(&ba.pos[..a.pos.len()], &a.pos[..]);
                 let (mut ra, mut rb) = (
@@ -196,32 +199,27 @@ fn dimension_specific_refusals() {
     assert!(dmp.fit(&t, &y[..601], None, None, None).is_err());
     dmp.fit(&t, &y, None, None, None).unwrap();
     assert_eq!(dmp.dims(), Some(2));
-    let o = ExecOptions::default();
-    let e = dmp
-        .rollout(&[0.0; 3], &[1.0, 1.0], DT, None, &o)
-        .unwrap_err();
+    let o = ExecOptions {
+        dt: DT,
+        ..ExecOptions::default()
+    };
+    let e = dmp.rollout(&[0.0; 3], &[1.0, 1.0], &o).unwrap_err();
     assert!(e.to_string().contains("expected shape (2,)"), "{e}");
-    let e = dmp
-        .rollout_batch(&[0.0; 4], &[1.0; 6], DT, None, &o)
-        .unwrap_err();
+    let e = dmp.rollout_batch(&[0.0; 4], &[1.0; 6], &o).unwrap_err();
     assert!(e.to_string().contains("goal"), "{e}");
     let wb = ExecOptions {
         rotation: RotationSpec::Workbench {
             normal: Vector3::z(),
         },
-        ..ExecOptions::default()
+        ..o.clone()
     };
-    let e = dmp
-        .rollout(&[0.0, 0.0], &[1.0, 1.0], DT, None, &wb)
-        .unwrap_err();
+    let e = dmp.rollout(&[0.0, 0.0], &[1.0, 1.0], &wb).unwrap_err();
     assert!(e.to_string().contains("3-D modes"), "{e}");
     let custom = ExecOptions {
         rotation: RotationSpec::Custom(DMatrix::identity(3, 3)),
-        ..ExecOptions::default()
+        ..o.clone()
     };
-    assert!(dmp
-        .rollout(&[0.0, 0.0], &[1.0, 1.0], DT, None, &custom)
-        .is_err());
+    assert!(dmp.rollout(&[0.0, 0.0], &[1.0, 1.0], &custom).is_err());
     // a position DMP is 3-D
     let mut pos = PositionDmp::new(config(Formulation::Global));
     let e = pos.fit(&t, &y, None, None, None).unwrap_err();
@@ -235,11 +233,14 @@ fn global_in_one_dimension_equals_original() {
     let mut o = DynDmp::new(config(Formulation::Original));
     g.fit(&t, &y, None, None, None).unwrap();
     o.fit(&t, &y, None, None, None).unwrap();
-    let opts = ExecOptions::default();
+    let opts = ExecOptions {
+        dt: DT,
+        ..ExecOptions::default()
+    };
     // same direction and reversed direction (R_g = -1, the only scalar map)
     for (s, e) in [([0.0], [2.0]), ([1.0], [-1.5])] {
-        let a = g.rollout(&s, &e, DT, None, &opts).unwrap().pos;
-        let b = o.rollout(&s, &e, DT, None, &opts).unwrap().pos;
+        let a = g.rollout(&s, &e, &opts).unwrap().pos;
+        let b = o.rollout(&s, &e, &opts).unwrap().pos;
         let dev = a
             .iter()
             .zip(&b)

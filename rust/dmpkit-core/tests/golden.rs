@@ -68,13 +68,13 @@ fn core_matches_the_numpy_reference_golden_data() {
         let name = format!("{} {}", case["kind"], case["formulation"]);
         let t = floats(&case["t"]);
         let opts = ExecOptions {
+            dt: case["dt"].as_f64().unwrap(),
             integrator: Integrator::parse(case["integrator"].as_str().unwrap()).unwrap(),
             rotation: RotationSpec::Workbench {
                 normal: Vector3::from_vec(floats(&case["workbench_normal"])),
             },
             ..ExecOptions::default()
         };
-        let dt = case["dt"].as_f64().unwrap();
         let model_text = case["model"].to_string();
         let expect = &case["expect"];
         match from_json(&model_text).expect("the reference's model file loads") {
@@ -87,7 +87,7 @@ fn core_matches_the_numpy_reference_golden_data() {
                 let own_w = own.fitted().unwrap().sys.weights.as_slice().to_vec();
                 assert_close(&own_w, &ref_w, &format!("{name}: fitted weights"));
                 let (s, g) = (floats(&case["start"]), floats(&case["goal"]));
-                let tr = reference_model.rollout(&s, &g, dt, None, &opts).unwrap();
+                let tr = reference_model.rollout(&s, &g, &opts).unwrap();
                 assert_close(&tr.pos, &floats(&expect["pos"]), &format!("{name}: pos"));
                 assert_close(&tr.vel, &floats(&expect["vel"]), &format!("{name}: vel"));
                 assert_close(&tr.acc, &floats(&expect["acc"]), &format!("{name}: acc"));
@@ -101,7 +101,7 @@ fn core_matches_the_numpy_reference_golden_data() {
                 assert_close(&own_w, &ref_w, &format!("{name}: fitted weights"));
                 let s = <[f64; 4]>::try_from(floats(&case["start"]).as_slice()).unwrap();
                 let g = <[f64; 4]>::try_from(floats(&case["goal"]).as_slice()).unwrap();
-                let tr = reference_model.rollout(s, g, dt, None, &opts).unwrap();
+                let tr = reference_model.rollout(s, g, &opts).unwrap();
                 assert_close(&tr.quat, &floats(&expect["quat"]), &format!("{name}: quat"));
                 assert_close(
                     &tr.omega,

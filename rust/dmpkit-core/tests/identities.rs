@@ -2,8 +2,8 @@
 //! round-off, for every formulation, position and orientation, Euler and RK4.
 
 use dmpkit_core::{
-    phase_decay, quat_exp, DmpConfig, ExecOptions, Formulation, InitialVelocity, Integrator,
-    OrientationDmp, PositionDmp, Quat, RotationSpec,
+    phase_decay, quat_exp, scaling_rotation, DmpConfig, ExecOptions, Formulation, InitialVelocity,
+    Integrator, OrientationDmp, PositionDmp, Quat, RotationSpec,
 };
 use nalgebra::{Matrix3, Vector3};
 
@@ -130,6 +130,7 @@ fn position_identities_hold_for_every_formulation_and_integrator() {
             for iv in [InitialVelocity::Zero, InitialVelocity::Demo] {
                 let opts = ExecOptions {
                     tau: Some(tau),
+                    dt: 0.002,
                     integrator,
                     initial_velocity: iv,
                     rotation: RotationSpec::Workbench {
@@ -138,23 +139,22 @@ fn position_identities_hold_for_every_formulation_and_integrator() {
                     ..ExecOptions::default()
                 };
                 let r = rows(
-                    &dmp.rollout(y0d.as_slice(), gd.as_slice(), 0.002, None, &opts)
+                    &dmp.rollout(y0d.as_slice(), gd.as_slice(), &opts)
                         .unwrap()
                         .pos,
                 );
                 let p = rows(
-                    &dmp.rollout(start.as_slice(), goal.as_slice(), 0.002, None, &opts)
+                    &dmp.rollout(start.as_slice(), goal.as_slice(), &opts)
                         .unwrap()
                         .pos,
                 );
                 let predicted: Vec<Vector3<f64>> = match f {
                     Formulation::Global => {
-                        let m = dmp
-                            .fitted()
-                            .unwrap()
-                            .law(&start, &goal, &opts.rotation)
-                            .unwrap()
-                            .m;
+                        // s_g R_g of math.md §3 from the public R_g of math.md §5
+                        let (nd, n) = (gd - y0d, goal - start);
+                        let plane = dmp.fitted().unwrap().sys.plane_normal;
+                        let rg = scaling_rotation(&nd, &n, &opts.rotation, plane.as_ref()).unwrap();
+                        let m = rg * (n.norm() / nd.norm());
                         r.iter().map(|rk| start + m * (rk - y0d)).collect()
                     }
                     Formulation::Original => {
@@ -190,16 +190,20 @@ fn orientation_identities_hold_for_every_formulation_and_integrator() {
         let e0d = fit.initial_error;
         for integrator in [Integrator::Euler, Integrator::Rk4] {
             let opts = ExecOptions {
+                dt: 0.0025,
                 integrator,
                 ..ExecOptions::default()
             };
             let (qs, qe) = (fit.start.to_array(), fit.goal.to_array());
-            let r = rows(&dmp.rollout(qs, qe, 0.0025, None, &opts).unwrap().error);
-            let p = rows(&dmp.rollout(q0, qg, 0.0025, None, &opts).unwrap().error);
+            let r = rows(&dmp.rollout(qs, qe, &opts).unwrap().error);
+            let p = rows(&dmp.rollout(q0, qg, &opts).unwrap().error);
             let e0 = p[0];
             let predicted: Vec<Vector3<f64>> = match f {
                 Formulation::Global => {
-                    let m = fit.law(&e0, &opts.rotation).unwrap().m;
+                    // s_g R_g of math.md §4 from the public R_g of math.md §5
+                    let plane = fit.sys.plane_normal;
+                    let rg = scaling_rotation(&e0d, &e0, &opts.rotation, plane.as_ref()).unwrap();
+                    let m = rg * (e0.norm() / e0d.norm());
                     r.iter().map(|rk| m * rk).collect()
                 }
                 Formulation::Original => {
@@ -230,9 +234,10 @@ fn reproduction_follows_the_demo_and_starts_at_the_start() {
         .rollout(
             y[0].as_slice(),
             y[y.len() - 1].as_slice(),
-            0.002,
-            None,
-            &ExecOptions::default(),
+            &ExecOptions {
+                dt: 0.002,
+                ..ExecOptions::default()
+            },
         )
         .unwrap();
     let p = rows(&tr.pos);
@@ -251,12 +256,12 @@ fn rk4_converges_to_the_fine_solution_faster_than_euler() {
     let (s, g) = (Vector3::new(0.0, 0.0, 0.0), Vector3::new(0.3, -0.2, 0.4));
     let end = |dt: f64, integrator| {
         let opts = ExecOptions {
+            dt,
+            duration: Some(1.5),
             integrator,
             ..ExecOptions::default()
         };
-        let tr = dmp
-            .rollout(s.as_slice(), g.as_slice(), dt, Some(1.5), &opts)
-            .unwrap();
+        let tr = dmp.rollout(s.as_slice(), g.as_slice(), &opts).unwrap();
         let n = tr.pos.len();
         Vector3::new(tr.pos[n - 3], tr.pos[n - 2], tr.pos[n - 1])
     };
@@ -275,12 +280,15 @@ fn bio_initial_acceleration_does_not_depend_on_start_and_goal() {
     let y = demo_positions(&t);
     let mut dmp = PositionDmp::new(config(Formulation::Bio));
     dmp.fit(&t, &flat(&y), None, None, None).unwrap();
-    let opts = ExecOptions::default();
+    let opts = ExecOptions {
+        dt: 0.002,
+        ..ExecOptions::default()
+    };
     let a = dmp
-        .rollout(y[0].as_slice(), y[1500].as_slice(), 0.002, None, &opts)
+        .rollout(y[0].as_slice(), y[1500].as_slice(), &opts)
         .unwrap();
     let b = dmp
-        .rollout(&[1.0, -2.0, 0.5], &[-3.0, 0.0, 2.0], 0.002, None, &opts)
+        .rollout(&[1.0, -2.0, 0.5], &[-3.0, 0.0, 2.0], &opts)
         .unwrap();
     for j in 0..3 {
         assert!((a.acc[j] - b.acc[j]).abs() < 1e-9 * a.acc[j].abs().max(1.0));
@@ -296,12 +304,11 @@ fn runner_reproduces_rollout_bit_for_bit() {
     let (s, g) = (Vector3::new(0.1, 0.2, 0.3), Vector3::new(-0.4, 0.5, 0.1));
     for integrator in [Integrator::Euler, Integrator::Rk4] {
         let opts = ExecOptions {
+            dt: 0.002,
             integrator,
             ..ExecOptions::default()
         };
-        let tr = dmp
-            .rollout(s.as_slice(), g.as_slice(), 0.002, None, &opts)
-            .unwrap();
+        let tr = dmp.rollout(s.as_slice(), g.as_slice(), &opts).unwrap();
         let mut run = dmp.start(s.as_slice(), g.as_slice(), &opts).unwrap();
         for k in 0..tr.t.len() {
             let p = run.pos();
@@ -328,32 +335,23 @@ fn cartesian_shares_kernels_without_changing_any_value() {
     let (q0, qg) = ([0.62, 0.61, 0.34, 0.36], [0.45, 0.45, -0.6, 0.49]);
     for integrator in [Integrator::Euler, Integrator::Rk4] {
         let opts = ExecOptions {
+            dt: 0.0025,
             integrator,
             rotation: RotationSpec::Workbench {
+                normal: Vector3::z(),
+            },
+            orientation_rotation: RotationSpec::Workbench {
                 normal: Vector3::z(),
             },
             ..ExecOptions::default()
         };
         let (cp, co) = cart
-            .rollout(
-                s.as_slice(),
-                g.as_slice(),
-                q0,
-                qg,
-                0.0025,
-                None,
-                &opts,
-                &opts.rotation,
-            )
+            .rollout(s.as_slice(), g.as_slice(), q0, qg, &opts)
             .unwrap();
-        assert_eq!(
-            cp,
-            pos.rollout(s.as_slice(), g.as_slice(), 0.0025, None, &opts)
-                .unwrap()
-        );
-        assert_eq!(co, ori.rollout(q0, qg, 0.0025, None, &opts).unwrap());
+        assert_eq!(cp, pos.rollout(s.as_slice(), g.as_slice(), &opts).unwrap());
+        assert_eq!(co, ori.rollout(q0, qg, &opts).unwrap());
         let mut run = cart
-            .start(s.as_slice(), g.as_slice(), q0, qg, &opts, &opts.rotation)
+            .start(s.as_slice(), g.as_slice(), q0, qg, &opts)
             .unwrap();
         let mut out = [0.0; 20];
         for k in 0..cp.t.len() {
@@ -377,10 +375,12 @@ fn an_unstable_step_is_refused_with_the_largest_stable_one() {
     let limit = 4.0 * tau / ALPHA_Z;
     let opts = ExecOptions {
         tau: Some(tau),
+        duration: Some(0.5),
         ..ExecOptions::default()
     };
+    let with_dt = |dt: f64, o: &ExecOptions| ExecOptions { dt, ..o.clone() };
     let err = dmp
-        .rollout(s.as_slice(), g.as_slice(), 1.5 * limit, Some(0.5), &opts)
+        .rollout(s.as_slice(), g.as_slice(), &with_dt(1.5 * limit, &opts))
         .unwrap_err()
         .to_string();
     assert!(
@@ -388,7 +388,7 @@ fn an_unstable_step_is_refused_with_the_largest_stable_one() {
         "{err}"
     );
     let ok = dmp
-        .rollout(s.as_slice(), g.as_slice(), 0.99 * limit, Some(0.5), &opts)
+        .rollout(s.as_slice(), g.as_slice(), &with_dt(0.99 * limit, &opts))
         .unwrap();
     assert!(ok.pos.iter().all(|v| v.is_finite()));
     let mut run = dmp.start(s.as_slice(), g.as_slice(), &opts).unwrap();
@@ -400,11 +400,11 @@ fn an_unstable_step_is_refused_with_the_largest_stable_one() {
     };
     // RK4 is stable to |hμ| ≈ 2.79 on the negative real axis, Euler to 2
     assert!(
-        dmp.rollout(s.as_slice(), g.as_slice(), 1.3 * limit, Some(0.5), &rk4)
+        dmp.rollout(s.as_slice(), g.as_slice(), &with_dt(1.3 * limit, &rk4))
             .is_ok(),
         "RK4 reaches further"
     );
     assert!(dmp
-        .rollout(s.as_slice(), g.as_slice(), 1.3 * limit, Some(0.5), &opts)
+        .rollout(s.as_slice(), g.as_slice(), &with_dt(1.3 * limit, &opts))
         .is_err());
 }

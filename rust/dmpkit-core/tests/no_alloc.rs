@@ -104,7 +104,6 @@ fn stepping_runners_does_not_allocate() {
                 [1.0, 0.0, 0.0, 0.0],
                 [0.8, 0.0, 0.6, 0.0],
                 &opts,
-                &opts.rotation,
             )
             .unwrap();
         crun.step(0.005).unwrap();

@@ -47,6 +47,7 @@ fn perturbed(own: &[f64], b: usize) -> Vec<f64> {
 
 fn opts(integrator: Integrator) -> ExecOptions {
     ExecOptions {
+        dt: DT,
         integrator,
         ..ExecOptions::default()
     }
@@ -66,25 +67,21 @@ fn point_batch_over_weights_equals_separate_rollouts() {
                 let w = perturbed(&own, b);
                 let starts: Vec<f64> = (0..b * d).map(|k| 0.01 * k as f64).collect();
                 let goals: Vec<f64> = (0..b * d).map(|k| 0.5 + 0.02 * k as f64).collect();
-                let batch = dmp
-                    .rollout_batch_weights(&starts, &goals, &w, DT, None, &o)
-                    .unwrap();
+                let batch = dmp.rollout_batch_weights(&starts, &goals, &w, &o).unwrap();
                 let n = batch.t.len();
                 for i in 0..b {
                     let copy = dmp
                         .with_weights(&w[i * own.len()..(i + 1) * own.len()])
                         .unwrap();
                     let (s, g) = (&starts[i * d..(i + 1) * d], &goals[i * d..(i + 1) * d]);
-                    let single = copy.rollout(s, g, DT, None, &o).unwrap();
+                    let single = copy.rollout(s, g, &o).unwrap();
                     let item = i * n * d..(i + 1) * n * d;
                     assert_eq!(single.pos, batch.pos[item.clone()], "{f:?} D={d} item {i}");
                     assert_eq!(single.vel, batch.vel[item.clone()]);
                     assert_eq!(single.acc, batch.acc[item]);
                 }
                 // item 0 carries the model's own weights: the model's own rollout
-                let plain = dmp
-                    .rollout(&starts[..d], &goals[..d], DT, None, &o)
-                    .unwrap();
+                let plain = dmp.rollout(&starts[..d], &goals[..d], &o).unwrap();
                 assert_eq!(plain.pos, batch.pos[..n * d], "{f:?} D={d}");
             }
         }
@@ -101,22 +98,14 @@ fn position_batch_over_weights_matches_position_dmp() {
     let starts = [0.0; 9];
     let goals = [0.3, 0.1, 0.2, -0.2, 0.4, 0.1, 0.5, 0.5, 0.5];
     let o = opts(Integrator::Euler);
-    let batch = dmp
-        .rollout_batch_weights(&starts, &goals, &w, DT, None, &o)
-        .unwrap();
+    let batch = dmp.rollout_batch_weights(&starts, &goals, &w, &o).unwrap();
     let n = batch.t.len();
     for i in 0..3 {
         let copy = dmp
             .with_weights(&w[i * own.len()..(i + 1) * own.len()])
             .unwrap();
         let single = copy
-            .rollout(
-                &starts[3 * i..3 * i + 3],
-                &goals[3 * i..3 * i + 3],
-                DT,
-                None,
-                &o,
-            )
+            .rollout(&starts[3 * i..3 * i + 3], &goals[3 * i..3 * i + 3], &o)
             .unwrap();
         assert_eq!(single.pos, batch.pos[i * n * 3..(i + 1) * n * 3]);
     }
@@ -148,15 +137,13 @@ fn orientation_batch_over_weights_equals_separate_rollouts() {
             [0.7, 0.2, 0.2, 0.6],
         ];
         let o = opts(Integrator::Rk4);
-        let batch = dmp
-            .rollout_batch_weights(&q0s, &qgs, &w, DT, None, &o)
-            .unwrap();
+        let batch = dmp.rollout_batch_weights(&q0s, &qgs, &w, &o).unwrap();
         let n = batch.phase.len();
         for i in 0..3 {
             let copy = dmp
                 .with_weights(&w[i * own.len()..(i + 1) * own.len()])
                 .unwrap();
-            let single = copy.rollout(q0s[i], qgs[i], DT, None, &o).unwrap();
+            let single = copy.rollout(q0s[i], qgs[i], &o).unwrap();
             assert_eq!(
                 single.quat,
                 batch.quat[i * 4 * n..(i + 1) * 4 * n],
@@ -194,27 +181,20 @@ fn own_weights_reproduce_the_model() {
         .to_vec();
     let same = cart.with_weights(Some(&pw), Some(&ow)).unwrap();
     let o = opts(Integrator::Euler);
-    let rot = dmpkit_core::RotationSpec::Free;
     let args = (
         [0.0, 0.1, 0.0],
         [0.4, 0.3, 0.2],
         [1.0, 0.0, 0.0, 0.0],
         [0.9, 0.0, 0.0, 0.43],
     );
-    let a = cart
-        .rollout(&args.0, &args.1, args.2, args.3, DT, None, &o, &rot)
-        .unwrap();
-    let b = same
-        .rollout(&args.0, &args.1, args.2, args.3, DT, None, &o, &rot)
-        .unwrap();
+    let a = cart.rollout(&args.0, &args.1, args.2, args.3, &o).unwrap();
+    let b = same.rollout(&args.0, &args.1, args.2, args.3, &o).unwrap();
     assert_eq!(a.0.pos, b.0.pos);
     assert_eq!(a.1.quat, b.1.quat);
     // one part replaced, the other kept
     let moved: Vec<f64> = pw.iter().map(|w| w * 1.5).collect();
     let c = cart.with_weights(Some(&moved), None).unwrap();
-    let c = c
-        .rollout(&args.0, &args.1, args.2, args.3, DT, None, &o, &rot)
-        .unwrap();
+    let c = c.rollout(&args.0, &args.1, args.2, args.3, &o).unwrap();
     assert_ne!(a.0.pos, c.0.pos);
     assert_eq!(a.1.quat, c.1.quat);
 }
@@ -259,14 +239,14 @@ fn bad_weights_are_refused_by_item() {
     let o = opts(Integrator::Euler);
     let mut two = [own.clone(), nan].concat();
     let (name, reason) = invalid(
-        dmp.rollout_batch_weights(&[0.0; 4], &[1.0; 4], &two, DT, None, &o)
+        dmp.rollout_batch_weights(&[0.0; 4], &[1.0; 4], &two, &o)
             .unwrap_err(),
     );
     assert_eq!(name, "weights");
     assert!(reason.starts_with("item 1: kernel 3"), "{reason}");
     two.pop();
     let (_, reason) = invalid(
-        dmp.rollout_batch_weights(&[0.0; 4], &[1.0; 4], &two, DT, None, &o)
+        dmp.rollout_batch_weights(&[0.0; 4], &[1.0; 4], &two, &o)
             .unwrap_err(),
     );
     assert!(

@@ -2,15 +2,14 @@
 //! read-only views of a runner's two parts.
 
 use dmpkit_core::{CartesianDmp, CartesianFeedback, CartesianRunner as CoreRunner};
-use numpy::{PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
+use numpy::{PyArray1, PyArray2, PyArray3, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3};
 use pyo3::prelude::*;
 
 use crate::convert::{
-    all_absent, config, loop_options, opt_quat, opt_vec3, opt_vector, out1, out2, quat4, quat4_any,
-    quats, real, real_vector_any, rotation, slice1, slice2, step_into, vec_out, weight_matrix,
-    ObstacleArg, RotationArg, Shared,
+    all_absent, fixed, opt_fixed, out1, out2, out3, quat4, quats, real, slice1, slice2, slice3,
+    step_into, vec_out, weight_matrix, ExecArg, ParamsArg, Shared,
 };
-use crate::errors::{bad, long_call, Res};
+use crate::errors::{invalid_input, long_call, Res};
 use crate::orientation::OrientationEngine;
 use crate::point::PositionEngine;
 
@@ -25,6 +24,22 @@ type Traj<'py> = (
     Bound<'py, PyArray1<f64>>,
     Bound<'py, PyArray2<f64>>,
 );
+type BatchTraj<'py> = (
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray3<f64>>,
+    Bound<'py, PyArray3<f64>>,
+    Bound<'py, PyArray3<f64>>,
+    Bound<'py, PyArray3<f64>>,
+    Bound<'py, PyArray3<f64>>,
+    Bound<'py, PyArray3<f64>>,
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray3<f64>>,
+);
+/// Optional weight sets `(B, N, 3)` of a batch, position's then orientation's.
+type BatchWeights<'py> = (
+    Option<PyReadonlyArray3<'py, f64>>,
+    Option<PyReadonlyArray3<'py, f64>>,
+);
 
 /// Cartesian (position + orientation) DMP engine with one shared phase.
 #[pyclass(module = "dmpkit._core", name = "CartesianEngine", frozen)]
@@ -35,40 +50,19 @@ pub struct CartesianEngine {
 
 #[pymethods]
 impl CartesianEngine {
+    /// An unfitted engine of the model's parameters (a mapping, see `PositionEngine`).
     #[new]
-    #[allow(clippy::too_many_arguments)]
-    fn new(
-        n_kernels: i64,
-        alpha_z: f64,
-        beta_z: f64,
-        alpha_x: f64,
-        formulation: &str,
-        train: &str,
-        ridge: f64,
-        kernel_width: f64,
-    ) -> Res<Self> {
-        let cfg = config(
-            n_kernels,
-            alpha_z,
-            beta_z,
-            alpha_x,
-            formulation,
-            train,
-            ridge,
-            kernel_width,
-        )?;
-        Ok(CartesianEngine {
-            inner: Shared::new(CartesianDmp::new(cfg)),
-        })
+    fn new(params: ParamsArg) -> Self {
+        CartesianEngine {
+            inner: Shared::new(CartesianDmp::new(params.0)),
+        }
     }
 
     /// Fits `t (T,)`, `y (T, 3)`, `q (T, 4)`; the arrays are read in place while the GIL is
     /// released.
     #[pyo3(signature = (t, y, q, y_dot=None, y_ddot=None, tau_demo=None))]
-    #[allow(clippy::too_many_arguments)]
     fn fit(
         &self,
-        py: Python<'_>,
         t: PyReadonlyArray1<'_, f64>,
         y: PyReadonlyArray2<'_, f64>,
         q: PyReadonlyArray2<'_, f64>,
@@ -76,22 +70,23 @@ impl CartesianEngine {
         y_ddot: Option<PyReadonlyArray2<'_, f64>>,
         tau_demo: Option<f64>,
     ) -> PyResult<Vec<String>> {
+        let py = t.py();
         let t = slice1(&t);
-        let (y, rows, _) = slice2(&y, Some(3), "y")?;
+        let (y, rows, _) = slice2(&y, Some(3), "y", "T")?;
         if rows != t.len() {
-            return Err(bad(
+            return Err(invalid_input(
                 "y",
                 format!("expected {} rows (one per time stamp), got {rows}", t.len()),
             ));
         }
-        let q = quats(&q, "q")?;
+        let q = quats(&q, "q", "T")?;
         let yd = y_dot
             .as_ref()
-            .map(|a| slice2(a, Some(3), "y_dot"))
+            .map(|a| slice2(a, Some(3), "y_dot", "T"))
             .transpose()?;
         let ydd = y_ddot
             .as_ref()
-            .map(|a| slice2(a, Some(3), "y_ddot"))
+            .map(|a| slice2(a, Some(3), "y_ddot", "T"))
             .transpose()?;
         let mut model = self.inner.get();
         let warnings = long_call(py, || {
@@ -161,43 +156,21 @@ impl CartesianEngine {
         })
     }
 
-    #[allow(clippy::too_many_arguments)]
-    #[pyo3(signature = (start, goal, q_start, q_goal, dt, tau, duration, pos_rotation,
-                        ori_rotation, integrator, initial_velocity, branch, obstacles=None))]
+    /// The pose rollout from `start`, `goal` (3,) and `q_start`, `q_goal` (4,) with
+    /// `options`: `t`, `pos`, `vel`, `acc`, `quat`, `omega`, `omega_dot`, `phase`, `error`.
     fn rollout<'py>(
         &self,
-        py: Python<'py>,
         start: PyReadonlyArray1<'py, f64>,
         goal: PyReadonlyArray1<'py, f64>,
         q_start: PyReadonlyArray1<'py, f64>,
         q_goal: PyReadonlyArray1<'py, f64>,
-        dt: f64,
-        tau: Option<f64>,
-        duration: Option<f64>,
-        pos_rotation: RotationArg<'py>,
-        ori_rotation: RotationArg<'py>,
-        integrator: &str,
-        initial_velocity: &str,
-        branch: &str,
-        obstacles: ObstacleArg<'py>,
+        options: ExecArg,
     ) -> Res<Traj<'py>> {
+        let py = start.py();
         let (s, g) = (slice1(&start), slice1(&goal));
         let (a, b) = (quat4(&q_start, "q_start")?, quat4(&q_goal, "q_goal")?);
-        let opts = loop_options(
-            tau,
-            &pos_rotation,
-            integrator,
-            initial_velocity,
-            branch,
-            0.0,
-            None,
-            &obstacles,
-        )?;
-        let orot = rotation(&ori_rotation)?;
         let inner = self.inner.get();
-        let (p, o) = long_call(py, || {
-            inner.rollout(&s, &g, a, b, dt, duration, &opts, &orot)
-        })?;
+        let (p, o) = long_call(py, || inner.rollout(&s, &g, a, b, &options.0))?;
         Ok((
             out1(py, p.t),
             out2(py, p.pos, 3)?,
@@ -211,41 +184,74 @@ impl CartesianEngine {
         ))
     }
 
-    #[allow(clippy::too_many_arguments)]
-    #[pyo3(signature = (start, goal, q_start, q_goal, tau, pos_rotation, ori_rotation,
-                        integrator, initial_velocity, branch, phase_stop=0.0, goal_filter=None,
-                        obstacles=None))]
+    /// Pose rollouts of B items (`starts`, `goals` (B, 3), `q_starts`, `q_goals` (B, 4)),
+    /// item `b` with the weight sets `weights[0][b]`, `weights[1][b]` (B, N, 3) of either part
+    /// when given (`weights` a pair, each None or an array; None: neither); the arrays of [`CartesianEngine::rollout`] with a leading axis B.
+    #[pyo3(signature = (starts, goals, q_starts, q_goals, options, weights=None))]
+    fn rollout_batch<'py>(
+        &self,
+        starts: PyReadonlyArray2<'py, f64>,
+        goals: PyReadonlyArray2<'py, f64>,
+        q_starts: PyReadonlyArray2<'py, f64>,
+        q_goals: PyReadonlyArray2<'py, f64>,
+        options: ExecArg,
+        weights: Option<BatchWeights<'py>>,
+    ) -> Res<BatchTraj<'py>> {
+        let weights = weights.unwrap_or((None, None));
+        let py = starts.py();
+        let (s, b, _) = slice2(&starts, Some(3), "starts", "B")?;
+        let (g, _, _) = slice2(&goals, Some(3), "goals", "B")?;
+        let (qa, qb) = (
+            quats(&q_starts, "q_starts", "B")?,
+            quats(&q_goals, "q_goals", "B")?,
+        );
+        let model = self.inner.get();
+        let n = model
+            .position
+            .fitted()
+            .map(|f| f.sys.weights.ncols())
+            .ok_or(dmpkit_core::DmpError::NotFitted {
+                what: "Cartesian DMP",
+            })?;
+        let wp = weights
+            .0
+            .as_ref()
+            .map(|a| slice3(a, (n, 3), "weights"))
+            .transpose()?;
+        let wo = weights
+            .1
+            .as_ref()
+            .map(|a| slice3(a, (n, 3), "orientation_weights"))
+            .transpose()?;
+        let w = (wp.as_ref().map(|w| &w.0[..]), wo.as_ref().map(|w| &w.0[..]));
+        let (p, o) = long_call(py, || model.rollout_batch(&s, &g, &qa, &qb, w, &options.0))?;
+        let k = p.t.len();
+        Ok((
+            out1(py, p.t),
+            out3(py, p.pos, b, k, 3)?,
+            out3(py, p.vel, b, k, 3)?,
+            out3(py, p.acc, b, k, 3)?,
+            out3(py, o.quat, b, k, 4)?,
+            out3(py, o.omega, b, k, 3)?,
+            out3(py, o.omega_dot, b, k, 3)?,
+            out1(py, p.phase),
+            out3(py, o.error, b, k, 3)?,
+        ))
+    }
+
+    /// A runner at the start state (the arguments of [`CartesianEngine::rollout`]).
     fn start(
         &self,
         start: PyReadonlyArray1<'_, f64>,
         goal: PyReadonlyArray1<'_, f64>,
         q_start: PyReadonlyArray1<'_, f64>,
         q_goal: PyReadonlyArray1<'_, f64>,
-        tau: Option<f64>,
-        pos_rotation: RotationArg<'_>,
-        ori_rotation: RotationArg<'_>,
-        integrator: &str,
-        initial_velocity: &str,
-        branch: &str,
-        phase_stop: f64,
-        goal_filter: Option<f64>,
-        obstacles: ObstacleArg<'_>,
+        options: ExecArg,
     ) -> Res<CartesianRunner> {
         let (s, g) = (slice1(&start), slice1(&goal));
         let (a, b) = (quat4(&q_start, "q_start")?, quat4(&q_goal, "q_goal")?);
-        let opts = loop_options(
-            tau,
-            &pos_rotation,
-            integrator,
-            initial_velocity,
-            branch,
-            phase_stop,
-            goal_filter,
-            &obstacles,
-        )?;
-        let orot = rotation(&ori_rotation)?;
         Ok(CartesianRunner {
-            inner: self.inner.with(|d| d.start(&s, &g, a, b, &opts, &orot))?,
+            inner: self.inner.with(|d| d.start(&s, &g, a, b, &options.0))?,
         })
     }
 }
@@ -279,7 +285,7 @@ impl CartesianRunner {
         if all_absent(&[y, yd, q, omega, actual, actual_q, coupling]) {
             return Ok(self.inner.step(dt)?);
         }
-        let fed = Fed::read(y, yd, q, omega, actual, actual_q, coupling)?;
+        let fed = Fed::read([y, yd, q, omega, actual, actual_q, coupling])?;
         Ok(fed.step(&mut self.inner, dt)?)
     }
 
@@ -302,7 +308,7 @@ impl CartesianRunner {
         let fed = if all_absent(&[y, yd, q, omega, actual, actual_q, coupling]) {
             None
         } else {
-            Some(Fed::read(y, yd, q, omega, actual, actual_q, coupling)?)
+            Some(Fed::read([y, yd, q, omega, actual, actual_q, coupling])?)
         };
         step_into(dt, out, 20, |dt, o| {
             match &fed {
@@ -316,9 +322,10 @@ impl CartesianRunner {
         })
     }
 
+    /// Changes both goals, `(3,)` and `(4,)` (see the core's `CartesianRunner::set_goal`).
     fn set_goal(&mut self, goal: &Bound<'_, PyAny>, q_goal: &Bound<'_, PyAny>) -> Res<()> {
-        let g = real_vector_any(goal, "goal", 3, "3 real numbers")?;
-        Ok(self.inner.set_goal(&g, quat4_any(q_goal, "q_goal")?)?)
+        let g: [f64; 3] = fixed(goal, "goal")?;
+        Ok(self.inner.set_goal(&g, fixed(q_goal, "q_goal")?)?)
     }
 
     /// The position part: a live, read-only view of this runner's state.
@@ -410,7 +417,7 @@ impl CartesianRunner {
 /// Refuses a state change through a part's view: the parts of a Cartesian runner share one
 /// phase and are stepped together.
 fn read_only(part: &str) -> PyErr {
-    bad(
+    invalid_input(
         part,
         "this is a read-only view of a CartesianRunner's part; step(), step_into() and \
          set_goal() belong to the CartesianRunner itself (both parts share one phase)"
@@ -429,8 +436,17 @@ macro_rules! part_view {
         }
 
         impl $view {
-            fn read<R>(&self, py: Python<'_>, f: impl FnOnce(&$core) -> R) -> R {
-                f(&self.runner.borrow(py).inner.$field)
+            /// `f` of the part; a `RuntimeError` (not a panic) when the runner is being
+            /// stepped meanwhile (a getter called from inside a step's argument conversion).
+            fn read<R>(&self, py: Python<'_>, f: impl FnOnce(&$core) -> R) -> PyResult<R> {
+                let runner = self.runner.try_borrow(py).map_err(|_| {
+                    pyo3::exceptions::PyRuntimeError::new_err(concat!(
+                        "the CartesianRunner is being stepped: read its ",
+                        $part,
+                        " part after the step"
+                    ))
+                })?;
+                Ok(f(&runner.inner.$field))
             }
         }
 
@@ -461,15 +477,15 @@ macro_rules! part_view {
                 Err(read_only($part))
             }
             #[getter]
-            fn phase(&self, py: Python<'_>) -> f64 {
+            fn phase(&self, py: Python<'_>) -> PyResult<f64> {
                 self.read(py, |r| r.phase())
             }
             #[getter]
-            fn t(&self, py: Python<'_>) -> f64 {
+            fn t(&self, py: Python<'_>) -> PyResult<f64> {
                 self.read(py, |r| r.time())
             }
             #[getter]
-            fn tau(&self, py: Python<'_>) -> f64 {
+            fn tau(&self, py: Python<'_>) -> PyResult<f64> {
                 self.read(py, |r| r.tau())
             }
             $($getters)*
@@ -485,20 +501,24 @@ part_view!(
     dmpkit_core::PositionRunner,
     {
         #[getter]
-        fn pos<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-            vec_out(py, self.read(py, |r| *r.pos()).as_slice())
+        fn pos<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+            let v = self.read(py, |r| *r.pos())?;
+            Ok(vec_out(py, v.as_slice()))
         }
         #[getter]
-        fn vel<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-            vec_out(py, self.read(py, |r| r.vel()).as_slice())
+        fn vel<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+            let v = self.read(py, |r| r.vel())?;
+            Ok(vec_out(py, v.as_slice()))
         }
         #[getter]
-        fn acc<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-            vec_out(py, self.read(py, |r| r.acc()).as_slice())
+        fn acc<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+            let v = self.read(py, |r| r.acc())?;
+            Ok(vec_out(py, v.as_slice()))
         }
         #[getter]
-        fn goal<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-            vec_out(py, self.read(py, |r| *r.goal()).as_slice())
+        fn goal<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+            let v = self.read(py, |r| *r.goal())?;
+            Ok(vec_out(py, v.as_slice()))
         }
     }
 );
@@ -511,58 +531,56 @@ part_view!(
     dmpkit_core::OrientationRunner,
     {
         #[getter]
-        fn quat<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-            vec_out(py, &self.read(py, |r| r.sample().0.to_array()))
+        fn quat<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+            let v = self.read(py, |r| r.sample().0.to_array())?;
+            Ok(vec_out(py, &v))
         }
         #[getter]
-        fn omega<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-            vec_out(py, self.read(py, |r| r.sample().1).as_slice())
+        fn omega<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+            let v = self.read(py, |r| r.sample().1)?;
+            Ok(vec_out(py, v.as_slice()))
         }
         #[getter]
-        fn omega_dot<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-            vec_out(py, self.read(py, |r| r.sample().2).as_slice())
+        fn omega_dot<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+            let v = self.read(py, |r| r.sample().2)?;
+            Ok(vec_out(py, v.as_slice()))
         }
         #[getter]
-        fn error<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-            vec_out(py, self.read(py, |r| r.error()).as_slice())
+        fn error<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+            let v = self.read(py, |r| r.error())?;
+            Ok(vec_out(py, v.as_slice()))
         }
         #[getter]
-        fn goal<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-            vec_out(py, &self.read(py, |r| r.goal().to_array()))
+        fn goal<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+            let v = self.read(py, |r| r.goal().to_array())?;
+            Ok(vec_out(py, &v))
         }
     }
 );
 
-/// The optional inputs of a Cartesian step, converted.
+/// The optional inputs of a Cartesian step, read onto the stack (no allocation).
 struct Fed {
-    y: Option<Vec<f64>>,
-    yd: Option<Vec<f64>>,
+    y: Option<[f64; 3]>,
+    yd: Option<[f64; 3]>,
     q: Option<[f64; 4]>,
     omega: Option<[f64; 3]>,
-    actual: Option<Vec<f64>>,
+    actual: Option<[f64; 3]>,
     actual_q: Option<[f64; 4]>,
-    coupling: Option<Vec<f64>>,
+    coupling: Option<[f64; 6]>,
 }
 
 impl Fed {
-    #[allow(clippy::too_many_arguments)]
-    fn read(
-        y: Option<&Bound<'_, PyAny>>,
-        yd: Option<&Bound<'_, PyAny>>,
-        q: Option<&Bound<'_, PyAny>>,
-        omega: Option<&Bound<'_, PyAny>>,
-        actual: Option<&Bound<'_, PyAny>>,
-        actual_q: Option<&Bound<'_, PyAny>>,
-        coupling: Option<&Bound<'_, PyAny>>,
-    ) -> Res<Fed> {
+    /// Reads `[y, yd, q, omega, actual, actual_q, coupling]`, each optional.
+    fn read(args: [Option<&Bound<'_, PyAny>>; 7]) -> Res<Fed> {
+        let [y, yd, q, omega, actual, actual_q, coupling] = args;
         Ok(Fed {
-            y: opt_vector(y, "y", 3)?,
-            yd: opt_vector(yd, "yd", 3)?,
-            q: opt_quat(q, "q")?,
-            omega: opt_vec3(omega, "omega")?,
-            actual: opt_vector(actual, "actual", 3)?,
-            actual_q: opt_quat(actual_q, "actual_q")?,
-            coupling: opt_vector(coupling, "coupling", 6)?,
+            y: opt_fixed(y, "y")?,
+            yd: opt_fixed(yd, "yd")?,
+            q: opt_fixed(q, "q")?,
+            omega: opt_fixed(omega, "omega")?,
+            actual: opt_fixed(actual, "actual")?,
+            actual_q: opt_fixed(actual_q, "actual_q")?,
+            coupling: opt_fixed(coupling, "coupling")?,
         })
     }
 
@@ -570,13 +588,13 @@ impl Fed {
         run.step_with(
             dt,
             &CartesianFeedback {
-                y: self.y.as_deref(),
-                yd: self.yd.as_deref(),
+                y: self.y.as_ref().map(|v| &v[..]),
+                yd: self.yd.as_ref().map(|v| &v[..]),
                 q: self.q,
                 omega: self.omega,
-                actual: self.actual.as_deref(),
+                actual: self.actual.as_ref().map(|v| &v[..]),
                 actual_q: self.actual_q,
-                coupling: self.coupling.as_deref(),
+                coupling: self.coupling.as_ref().map(|v| &v[..]),
             },
         )
     }

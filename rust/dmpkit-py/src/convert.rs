@@ -1,10 +1,13 @@
-//! NumPy ⇄ core conversions. No math lives here.
+//! NumPy ⇄ core conversions, and the two values the engine interface passes whole: a model's
+//! parameters (a mapping) and the options of one execution (`dmpkit.options.ExecOptions`), each
+//! converted here once into the core's value. No math lives here.
 
 use std::borrow::Cow;
+use std::sync::Arc;
 
 use dmpkit_core::{
-    Branch, DmpConfig, ExecOptions, Formulation, InitialVelocity, Integrator, RotationSpec,
-    TrainMethod,
+    constants::MAX_KERNELS, Branch, DmpConfig, ExecOptions, Formulation, InitialVelocity,
+    Integrator, Obstacles, RotationSpec, TrainMethod,
 };
 use nalgebra::{DMatrix, Vector3};
 use numpy::ndarray::{Array1, Array2, Array3};
@@ -13,8 +16,9 @@ use numpy::{
     PyReadonlyArray2, PyReadonlyArray3, PyReadwriteArray1,
 };
 use pyo3::prelude::*;
+use pyo3::types::PyMapping;
 
-use crate::errors::{bad, Res};
+use crate::errors::{invalid_input, Res};
 
 /// The model inside an engine. Read by cloning (cheap: the parameters and an `Arc` of the
 /// fit) and replaced whole after a fit, so no lock is ever held while the GIL is released: a
@@ -43,41 +47,135 @@ impl<T: Clone> Shared<T> {
     }
 }
 
-/// Checked `DmpConfig` from the constructor's arguments (shared by every engine).
-#[allow(clippy::too_many_arguments)]
-pub fn config(
-    n_kernels: i64,
-    alpha_z: f64,
-    beta_z: f64,
-    alpha_x: f64,
-    formulation: &str,
-    train: &str,
-    ridge: f64,
-    kernel_width: f64,
-) -> Res<DmpConfig> {
-    if !(2..=1_000_000).contains(&n_kernels) {
-        return Err(bad(
-            "n_kernels",
-            format!("must be an integer in [2, 1000000], got {n_kernels}"),
+/// An item of a mapping or an attribute of an object, named in the error when missing.
+fn field<'py>(obj: &Bound<'py, PyAny>, name: &str, mapping: bool) -> PyResult<Bound<'py, PyAny>> {
+    let got = if mapping {
+        obj.cast::<PyMapping>()
+            .map_err(|_| {
+                invalid_input(
+                    "params",
+                    "expected a mapping of the model's parameters".into(),
+                )
+            })?
+            .get_item(name)
+    } else {
+        obj.getattr(name)
+    };
+    got.map_err(|_| {
+        invalid_input(
+            if mapping { "params" } else { "options" },
+            format!("has no {name:?}"),
         )
-        .into());
+    })
+}
+
+/// `obj[name]` (or `obj.name`) as `T`, a `DMPError` naming it when it does not convert.
+fn read<'py, T>(obj: &Bound<'py, PyAny>, name: &str, mapping: bool, what: &str) -> PyResult<T>
+where
+    T: for<'a> FromPyObject<'a, 'py>,
+{
+    field(obj, name, mapping)?
+        .extract::<T>()
+        .map_err(|_| invalid_input(name, format!("expected {what}")))
+}
+
+/// A named choice (`"global"`, `"rk4"`, ...) of `obj[name]`.
+fn choice<T>(
+    obj: &Bound<'_, PyAny>,
+    name: &str,
+    mapping: bool,
+    parse: fn(&str) -> Result<T, dmpkit_core::UnknownName>,
+) -> Res<T> {
+    let s: String = read(obj, name, mapping, "a string")?;
+    Ok(parse(&s).map_err(dmpkit_core::DmpError::from)?)
+}
+
+/// The model's parameters `{n_kernels, alpha_z, beta_z, alpha_x, formulation, train, ridge,
+/// kernel_width}` (a mapping, as `model.params` and the model file hold them) as the core's
+/// checked configuration.
+pub struct ParamsArg(pub DmpConfig);
+
+impl<'a, 'py> FromPyObject<'a, 'py> for ParamsArg {
+    type Error = PyErr;
+
+    fn extract(obj: Borrowed<'a, 'py, PyAny>) -> PyResult<Self> {
+        let obj = obj.to_owned();
+        let n: i64 = read(&obj, "n_kernels", true, "an integer")?;
+        let n = usize::try_from(n)
+            .ok()
+            .filter(|n| (2..=MAX_KERNELS).contains(n))
+            .ok_or_else(|| {
+                invalid_input(
+                    "n_kernels",
+                    format!("must be an integer in [2, {MAX_KERNELS}], got {n}"),
+                )
+            })?;
+        let real = |name: &str| -> PyResult<f64> { read(&obj, name, true, "a real number") };
+        let cfg = DmpConfig::builder()
+            .n_kernels(n)
+            .gains(real("alpha_z")?, real("beta_z")?)
+            .alpha_x(real("alpha_x")?)
+            .formulation(choice(&obj, "formulation", true, Formulation::parse)?)
+            .train(choice(&obj, "train", true, TrainMethod::parse)?)
+            .ridge(real("ridge")?)
+            .kernel_width(real("kernel_width")?)
+            .build()
+            .map_err(crate::errors::to_py)?;
+        Ok(ParamsArg(cfg))
     }
-    Ok(DmpConfig::builder()
-        .n_kernels(n_kernels as usize)
-        .gains(alpha_z, beta_z)
-        .alpha_x(alpha_x)
-        .formulation(Formulation::parse(formulation)?)
-        .train(TrainMethod::parse(train)?)
-        .ridge(ridge)
-        .kernel_width(kernel_width)
-        .build()?)
+}
+
+/// `dmpkit.options.ExecOptions` (validated already, read by attribute) as the core's options.
+pub struct ExecArg(pub ExecOptions);
+
+impl<'a, 'py> FromPyObject<'a, 'py> for ExecArg {
+    type Error = PyErr;
+
+    fn extract(obj: Borrowed<'a, 'py, PyAny>) -> PyResult<Self> {
+        let o = obj.to_owned();
+        let number = |name: &str| -> PyResult<f64> { read(&o, name, false, "a real number") };
+        let optional = |name: &str| -> PyResult<Option<f64>> {
+            read(&o, name, false, "a real number or None")
+        };
+        let rot = |name: &str| -> PyResult<RotationSpec> {
+            let spec: RotationArg<'_> = read(&o, name, false, "a rotation spec")?;
+            rotation(&spec)
+        };
+        Ok(ExecArg(ExecOptions {
+            tau: optional("tau")?,
+            dt: number("dt")?,
+            duration: optional("duration")?,
+            rotation: rot("rotation")?,
+            orientation_rotation: rot("orientation_rotation")?,
+            integrator: choice(&o, "integrator", false, Integrator::parse)?,
+            initial_velocity: choice(&o, "initial_velocity", false, InitialVelocity::parse)?,
+            branch: choice(&o, "branch", false, Branch::parse)?,
+            phase_stop: number("phase_stop")?,
+            goal_filter: optional("goal_filter")?,
+            obstacles: obstacles(&field(&o, "obstacles", false)?)?,
+        }))
+    }
+}
+
+/// The core's obstacles from a `dmpkit.Obstacles` (`centers (M, 3)`, `gamma`, `beta`), or None.
+fn obstacles(obj: &Bound<'_, PyAny>) -> PyResult<Option<Arc<Obstacles>>> {
+    if obj.is_none() {
+        return Ok(None);
+    }
+    let centers: PyReadonlyArray2<'_, f64> = read(obj, "centers", false, "an (M, 3) array")?;
+    let (v, _, _) = slice2(&centers, Some(3), "obstacles.centers", "M")?;
+    let gamma: f64 = read(obj, "gamma", false, "a real number")?;
+    let beta: f64 = read(obj, "beta", false, "a real number")?;
+    Ok(Some(Arc::new(
+        Obstacles::new(&v, gamma, beta).map_err(crate::errors::to_py)?,
+    )))
 }
 
 /// A quaternion `[w, x, y, z]` from a `(4,)` array.
 pub fn quat4(a: &PyReadonlyArray1<'_, f64>, name: &str) -> PyResult<[f64; 4]> {
     let v = a.as_array();
     if v.len() != 4 {
-        return Err(bad(
+        return Err(invalid_input(
             name,
             format!(
                 "expected shape (4,) in w, x, y, z order, got ({},)",
@@ -93,7 +191,7 @@ pub fn quat4(a: &PyReadonlyArray1<'_, f64>, name: &str) -> PyResult<[f64; 4]> {
 #[inline]
 pub fn real(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<f64> {
     obj.extract::<f64>().map_err(|_| {
-        bad(
+        invalid_input(
             name,
             format!("expected a real number, got {}", type_name(obj)),
         )
@@ -118,7 +216,7 @@ pub fn step_into(
 ) -> Res<()> {
     let dt = real(dt, "dt")?;
     let mut buf = out.extract::<PyReadwriteArray1<'_, f64>>().map_err(|_| {
-        bad(
+        invalid_input(
             "out",
             format!(
                 "must be a writeable, contiguous float64 numpy array of shape ({n},), got {}",
@@ -131,7 +229,7 @@ pub fn step_into(
         .ok()
         .filter(|s| s.len() == n)
         .ok_or_else(|| {
-            bad(
+            invalid_input(
                 "out",
                 format!("must be a contiguous float64 array of shape ({n},)"),
             )
@@ -149,9 +247,24 @@ pub fn real_vector_any(obj: &Bound<'_, PyAny>, name: &str, n: usize, what: &str)
     let exact = unsafe { numpy::npyffi::PyArray_CheckExact(py, obj.as_ptr()) } != 0;
     let plain = exact && obj.cast::<PyArray1<f64>>().is_ok();
     if !plain {
+        if obj.is_instance_of::<pyo3::types::PyBytes>()
+            || obj.is_instance_of::<pyo3::types::PyByteArray>()
+            || obj.is_instance_of::<pyo3::types::PyString>()
+            || obj.is_instance_of::<pyo3::types::PyMemoryView>()
+        {
+            // NumPy would read the bytes as small integers (b"abc" -> [97, 98, 99])
+            return Err(invalid_input(
+                name,
+                format!(
+                    "expected {what}, got {} (text or bytes, not numbers)",
+                    type_name(obj)
+                ),
+            )
+            .into());
+        }
         let np = py.import("numpy")?;
         if np.call_method1("iscomplexobj", (obj,))?.is_truthy()? {
-            return Err(bad(
+            return Err(invalid_input(
                 name,
                 format!("complex values are not accepted; give {what}"),
             )
@@ -162,7 +275,7 @@ pub fn real_vector_any(obj: &Bound<'_, PyAny>, name: &str, n: usize, what: &str)
             .call_method1("is_masked", (obj,))?
             .is_truthy()?
         {
-            return Err(bad(
+            return Err(invalid_input(
                 name,
                 "has masked values; fill or drop them before passing the array".into(),
             )
@@ -171,22 +284,16 @@ pub fn real_vector_any(obj: &Bound<'_, PyAny>, name: &str, n: usize, what: &str)
     }
     let a = obj
         .extract::<PyArrayLike1<'_, f64, AllowTypeChange>>()
-        .map_err(|_| bad(name, format!("expected an array-like of {what}")))?;
+        .map_err(|_| invalid_input(name, format!("expected an array-like of {what}")))?;
     let v = a.as_array();
     if v.len() != n {
-        return Err(bad(
+        return Err(invalid_input(
             name,
             format!("expected shape ({n},) ({what}), got ({},)", v.len()),
         )
         .into());
     }
     Ok(v.iter().copied().collect())
-}
-
-/// A quaternion `[w, x, y, z]` from any array-like.
-pub fn quat4_any(obj: &Bound<'_, PyAny>, name: &str) -> Res<[f64; 4]> {
-    let v = real_vector_any(obj, name, 4, "4 real numbers (w, x, y, z)")?;
-    Ok([v[0], v[1], v[2], v[3]])
 }
 
 /// A 1-D float64 array as a slice (copied only when strided).
@@ -198,18 +305,20 @@ pub fn slice1<'a>(a: &'a PyReadonlyArray1<'_, f64>) -> Cow<'a, [f64]> {
 }
 
 /// A 2-D float64 array as its row-major values and `(rows, cols)` (copied only when it is not
-/// C-contiguous); `cols`, when given, is checked.
+/// C-contiguous); `cols`, when given, is checked (`rows` names the row count in the message:
+/// "T" for samples, "M" for obstacles, "B" for batch items).
 pub fn slice2<'a>(
     a: &'a PyReadonlyArray2<'_, f64>,
     cols: Option<usize>,
     name: &str,
+    rows: &str,
 ) -> PyResult<(Cow<'a, [f64]>, usize, usize)> {
     let (r, c) = a.as_array().dim();
     if let Some(want) = cols {
         if c != want {
-            return Err(bad(
+            return Err(invalid_input(
                 name,
-                format!("expected shape (T, {want}), got ({r}, {c})"),
+                format!("expected shape ({rows}, {want}), got ({r}, {c})"),
             ));
         }
     }
@@ -229,7 +338,7 @@ pub fn slice3<'a>(
 ) -> PyResult<(Cow<'a, [f64]>, usize)> {
     let (b, n, d) = a.as_array().dim();
     if (n, d) != inner {
-        return Err(bad(
+        return Err(invalid_input(
             name,
             format!(
                 "expected shape (B, {}, {}) (one weight set of n_kernels x dimensions per item), \
@@ -252,9 +361,9 @@ pub fn weight_matrix<'a>(
     shape: (usize, usize),
     name: &str,
 ) -> PyResult<Cow<'a, [f64]>> {
-    let (values, r, c) = slice2(a, None, name)?;
+    let (values, r, c) = slice2(a, None, name, "N")?;
     if (r, c) != shape {
-        return Err(bad(
+        return Err(invalid_input(
             name,
             format!(
                 "expected shape ({}, {}) (n_kernels x dimensions, as the model's weights), got \
@@ -266,9 +375,9 @@ pub fn weight_matrix<'a>(
     Ok(values)
 }
 
-/// Rows of 4 values (quaternions) from a `(T, 4)` array.
-pub fn quats(a: &PyReadonlyArray2<'_, f64>, name: &str) -> PyResult<Vec<[f64; 4]>> {
-    let (v, _, _) = slice2(a, Some(4), name)?;
+/// Rows of 4 values (quaternions) from a `(T, 4)` array (`rows` names the row count).
+pub fn quats(a: &PyReadonlyArray2<'_, f64>, name: &str, rows: &str) -> PyResult<Vec<[f64; 4]>> {
+    let (v, _, _) = slice2(a, Some(4), name, rows)?;
     Ok(v.chunks_exact(4)
         .map(|c| [c[0], c[1], c[2], c[3]])
         .collect())
@@ -278,7 +387,7 @@ pub fn quats(a: &PyReadonlyArray2<'_, f64>, name: &str) -> PyResult<Vec<[f64; 4]
 pub fn vec3(a: &PyReadonlyArray1<'_, f64>, name: &str) -> PyResult<Vector3<f64>> {
     let v = a.as_array();
     if v.len() != 3 {
-        return Err(bad(
+        return Err(invalid_input(
             name,
             format!("expected shape (3,), got ({},)", v.len()),
         ));
@@ -301,7 +410,7 @@ pub fn rotation(arg: &RotationArg<'_>) -> PyResult<RotationSpec> {
     let need = |v: &Option<PyReadonlyArray1<'_, f64>>, what: &str| -> PyResult<Vector3<f64>> {
         match v {
             Some(a) => vec3(a, what),
-            None => Err(bad("rotation", format!("{kind} needs {what}"))),
+            None => Err(invalid_input("rotation", format!("{kind} needs {what}"))),
         }
     };
     Ok(match kind.as_str() {
@@ -316,11 +425,11 @@ pub fn rotation(arg: &RotationArg<'_>) -> PyResult<RotationSpec> {
         "custom" => {
             let a = m
                 .as_ref()
-                .ok_or_else(|| bad("rotation", "custom needs a square matrix".into()))?
+                .ok_or_else(|| invalid_input("rotation", "custom needs a square matrix".into()))?
                 .as_array();
             let (r, c) = a.dim();
             if r != c {
-                return Err(bad(
+                return Err(invalid_input(
                     "rotation",
                     format!("a custom R_g must be square, got shape ({r}, {c})"),
                 ));
@@ -328,29 +437,11 @@ pub fn rotation(arg: &RotationArg<'_>) -> PyResult<RotationSpec> {
             RotationSpec::Custom(DMatrix::from_fn(r, c, |i, j| a[[i, j]]))
         }
         other => {
-            return Err(bad(
+            return Err(invalid_input(
                 "rotation",
                 format!("unknown kind {other:?}; use 'free', 'workbench', 'planar' or 'custom'"),
             ))
         }
-    })
-}
-
-/// Execution options from their Python spellings.
-pub fn exec_options(
-    tau: Option<f64>,
-    rot: &RotationArg<'_>,
-    integrator: &str,
-    initial_velocity: &str,
-    branch: &str,
-) -> Res<ExecOptions> {
-    Ok(ExecOptions {
-        tau,
-        rotation: rotation(rot)?,
-        integrator: Integrator::parse(integrator)?,
-        initial_velocity: InitialVelocity::parse(initial_velocity)?,
-        branch: Branch::parse(branch)?,
-        ..ExecOptions::default()
     })
 }
 
@@ -359,7 +450,7 @@ pub fn out2(py: Python<'_>, v: Vec<f64>, width: usize) -> PyResult<Bound<'_, PyA
     let n = v.len().checked_div(width).unwrap_or(0);
     Array2::from_shape_vec((n, width), v)
         .map(|a| a.into_pyarray(py))
-        .map_err(|e| bad("output", e.to_string()))
+        .map_err(|e| invalid_input("output", e.to_string()))
 }
 
 /// Moves a flat buffer out as a `(batch, rows, width)` array (no copy); `rows` is given so an
@@ -373,7 +464,7 @@ pub fn out3(
 ) -> PyResult<Bound<'_, PyArray3<f64>>> {
     Array3::from_shape_vec((batch, rows, width), v)
         .map(|a| a.into_pyarray(py))
-        .map_err(|e| bad("output", e.to_string()))
+        .map_err(|e| invalid_input("output", e.to_string()))
 }
 
 /// Moves a vector out as a 1-D array (no copy).
@@ -386,74 +477,48 @@ pub fn vec_out<'py>(py: Python<'py>, v: &[f64]) -> Bound<'py, PyArray1<f64>> {
     PyArray1::from_slice(py, v)
 }
 
-/// An optional per-step vector (`None` or Python `None`: absent), read as [`real_vector_any`].
-/// A contiguous float64 ndarray of the right length (a control loop's buffer or a slice of
-/// it) is copied straight from its memory: this runs at every control step.
-pub fn opt_vector(obj: Option<&Bound<'_, PyAny>>, name: &str, n: usize) -> Res<Option<Vec<f64>>> {
+/// A per-step input of a runner read into `buf` (its length is the input's): `false` when it
+/// is absent (`None` or Python `None`). A contiguous float64 ndarray of that length (a control
+/// loop's buffer or a slice of it) is copied straight from its memory without allocating:
+/// this runs at every control step; anything else is read as [`real_vector_any`].
+pub fn read_step_input(obj: Option<&Bound<'_, PyAny>>, name: &str, buf: &mut [f64]) -> Res<bool> {
     let Some(o) = obj.filter(|o| !o.is_none()) else {
-        return Ok(None);
+        return Ok(false);
     };
-    if let Ok(arr) = o.cast::<PyArray1<f64>>() {
+    let n = buf.len();
+    // an exact ndarray only: a subclass (a masked array above all) is read through NumPy's
+    // checks, which refuse masked values instead of reading the data under the mask
+    // SAFETY: PyArray_CheckExact only compares the object's type pointer.
+    let exact = unsafe { numpy::npyffi::PyArray_CheckExact(o.py(), o.as_ptr()) } != 0;
+    if let Some(arr) = exact.then(|| o.cast::<PyArray1<f64>>().ok()).flatten() {
         // SAFETY: the values are copied at once while the GIL is held, so no other Python code
         // can write them meanwhile; nothing here keeps a reference to them.
         if let Ok(values) = unsafe { numpy::PyArrayMethods::as_slice(arr) } {
             if values.len() == n {
-                return Ok(Some(values.to_vec()));
+                buf.copy_from_slice(values);
+                return Ok(true);
             }
         }
     }
-    Ok(Some(real_vector_any(
-        o,
-        name,
-        n,
-        &format!("{n} real numbers"),
-    )?))
+    let v = real_vector_any(o, name, n, &format!("{n} real numbers"))?;
+    buf.copy_from_slice(&v);
+    Ok(true)
 }
 
-/// The engine interface's obstacles `(centers (M, 3), gamma, beta)`, checked by the core.
-pub type ObstacleArg<'py> = Option<(PyReadonlyArray2<'py, f64>, f64, f64)>;
-
-/// The core's obstacles from the engine interface's tuple.
-pub fn obstacles(arg: &ObstacleArg<'_>) -> Res<Option<std::sync::Arc<dmpkit_core::Obstacles>>> {
-    match arg {
-        None => Ok(None),
-        Some((c, gamma, beta)) => {
-            let (v, _, _) = slice2(c, Some(3), "centers")?;
-            Ok(Some(std::sync::Arc::new(dmpkit_core::Obstacles::new(
-                &v, *gamma, *beta,
-            )?)))
-        }
-    }
+/// An optional per-step input of `N` values (a quaternion, a 3-vector) on the stack, read as
+/// [`read_step_input`] (no allocation for a float64 ndarray).
+pub fn opt_fixed<const N: usize>(
+    obj: Option<&Bound<'_, PyAny>>,
+    name: &str,
+) -> Res<Option<[f64; N]>> {
+    let mut v = [0.0; N];
+    Ok(read_step_input(obj, name, &mut v)?.then_some(v))
 }
 
-/// [`exec_options`] with the closed-loop options of a runner (math.md §11).
-#[allow(clippy::too_many_arguments)]
-pub fn loop_options(
-    tau: Option<f64>,
-    rot: &RotationArg<'_>,
-    integrator: &str,
-    initial_velocity: &str,
-    branch: &str,
-    phase_stop: f64,
-    goal_filter: Option<f64>,
-    obstacle_arg: &ObstacleArg<'_>,
-) -> Res<ExecOptions> {
-    Ok(ExecOptions {
-        phase_stop,
-        goal_filter,
-        obstacles: obstacles(obstacle_arg)?,
-        ..exec_options(tau, rot, integrator, initial_velocity, branch)?
-    })
-}
-
-/// An optional per-step quaternion `w, x, y, z` (`None` or Python `None`: absent).
-pub fn opt_quat(obj: Option<&Bound<'_, PyAny>>, name: &str) -> Res<Option<[f64; 4]>> {
-    Ok(opt_vector(obj, name, 4)?.map(|v| [v[0], v[1], v[2], v[3]]))
-}
-
-/// An optional per-step 3-vector (`None` or Python `None`: absent).
-pub fn opt_vec3(obj: Option<&Bound<'_, PyAny>>, name: &str) -> Res<Option<[f64; 3]>> {
-    Ok(opt_vector(obj, name, 3)?.map(|v| [v[0], v[1], v[2]]))
+/// A required per-step input of `N` values (a goal), read as [`opt_fixed`].
+pub fn fixed<const N: usize>(obj: &Bound<'_, PyAny>, name: &str) -> Res<[f64; N]> {
+    opt_fixed(Some(obj), name)?
+        .ok_or_else(|| invalid_input(name, "must be given, not None".into()).into())
 }
 
 /// Whether none of a step's optional inputs is given.

@@ -1,6 +1,7 @@
 //! The one error mapping of the binding, and long calls without the GIL that Ctrl-C can stop.
 
-use std::sync::{Arc, Mutex, OnceLock};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
 
 use dmpkit_core::DmpError;
 use pyo3::exceptions::{PyKeyboardInterrupt, PyMemoryError};
@@ -54,29 +55,50 @@ pub fn to_py(e: DmpError) -> PyErr {
 }
 
 /// A `DMPError` for a malformed argument detected at the boundary.
-pub fn bad(name: &str, reason: String) -> PyErr {
+pub fn invalid_input(name: &str, reason: String) -> PyErr {
     DMPError::new_err(format!("{name}: {reason}"))
 }
 
 /// The Python thread id of the interpreter's main thread (where signal handlers run), read at
-/// module import.
-static MAIN_THREAD: OnceLock<std::os::raw::c_ulong> = OnceLock::new();
+/// module import and again in a forked child (whose main thread is the thread that forked,
+/// possibly not the parent's main thread).
+static MAIN_THREAD: AtomicU64 = AtomicU64::new(0);
 
-/// Records the main thread's id (module initialisation).
-pub fn init_main_thread(py: Python<'_>) -> PyResult<()> {
-    let ident: std::os::raw::c_ulong = py
+/// Records the main thread's id now.
+fn record_main_thread(py: Python<'_>) -> PyResult<()> {
+    let ident: u64 = py
         .import("threading")?
         .call_method0("main_thread")?
         .getattr("ident")?
         .extract()?;
-    let _ = MAIN_THREAD.set(ident);
+    MAIN_THREAD.store(ident, Ordering::Relaxed);
+    Ok(())
+}
+
+/// `os.register_at_fork(after_in_child=...)`'s callback: the child's main thread.
+#[pyfunction]
+fn refresh_main_thread(py: Python<'_>) -> PyResult<()> {
+    record_main_thread(py)
+}
+
+/// Records the main thread's id (module initialisation) and keeps it right across `fork`.
+pub fn init_main_thread(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    let py = m.py();
+    record_main_thread(py)?;
+    let hook = wrap_pyfunction!(refresh_main_thread, m)?;
+    let os = py.import("os")?;
+    if os.hasattr("register_at_fork")? {
+        let kwargs = pyo3::types::PyDict::new(py);
+        kwargs.set_item("after_in_child", hook)?;
+        os.call_method("register_at_fork", (), Some(&kwargs))?;
+    }
     Ok(())
 }
 
 fn on_main_thread() -> bool {
     // SAFETY: PyThread_get_thread_ident only reads the calling thread's id.
     let me = unsafe { pyo3::ffi::PyThread_get_thread_ident() };
-    MAIN_THREAD.get() == Some(&me)
+    MAIN_THREAD.load(Ordering::Relaxed) == me as u64
 }
 
 /// Runs a long core call (fit, rollout, batch) with the GIL released. On the main thread it

@@ -14,7 +14,7 @@ use numpy::{PyArray2, PyReadonlyArray1};
 use pyo3::prelude::*;
 
 use convert::{out2, rotation, vec3, RotationArg, Shared};
-use errors::{to_py, Res};
+use errors::{invalid_input, to_py, Res};
 
 /// `R_g` for unit directions `n_d` → `n` (math.md §5); `demo_plane_normal` serves `Planar` without
 /// an explicit demo normal.
@@ -47,7 +47,7 @@ fn free_rotation_nd<'py>(
 ) -> Res<Bound<'py, PyArray2<f64>>> {
     let (a, b) = (convert::slice1(&n_d), convert::slice1(&n));
     if a.len() != b.len() || a.is_empty() {
-        return Err(errors::bad(
+        return Err(invalid_input(
             "new_dir",
             format!("expected {} values like demo_dir, got {}", a.len(), b.len()),
         )
@@ -108,7 +108,7 @@ fn get_memory_limit() -> u64 {
 #[pyfunction]
 fn set_memory_limit(nbytes: &Bound<'_, PyAny>) -> PyResult<u64> {
     let n: u64 = nbytes.extract().map_err(|_| {
-        errors::bad(
+        invalid_input(
             "nbytes",
             "must be an integer number of bytes in [1, 2**64 - 1]".into(),
         )
@@ -118,7 +118,7 @@ fn set_memory_limit(nbytes: &Bound<'_, PyAny>) -> PyResult<u64> {
 
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    errors::init_main_thread(m.py())?;
+    errors::init_main_thread(m)?;
     m.add_class::<point::PositionEngine>()?;
     m.add_class::<point::PositionRunner>()?;
     m.add_class::<point::DmpEngine>()?;

@@ -1,12 +1,14 @@
 //! `OrientationEngine` / `OrientationRunner`: thin newtypes over the core's orientation DMP.
 
-use dmpkit_core::{OrientationDmp, OrientationFit, OrientationRunner as CoreRunner, Trained, U3};
+use dmpkit_core::{
+    FittedSystem, OrientationDmp, OrientationFit, OrientationRunner as CoreRunner, U3,
+};
 use numpy::{PyArray1, PyArray2, PyArray3, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3};
 use pyo3::prelude::*;
 
 use crate::convert::{
-    all_absent, config, exec_options, opt_quat, opt_vec3, out1, out2, out3, quat4, quat4_any,
-    quats, real, slice1, slice3, step_into, vec_out, weight_matrix, RotationArg, Shared,
+    all_absent, fixed, opt_fixed, out1, out2, out3, quat4, quats, real, slice1, slice3, step_into,
+    vec_out, weight_matrix, ExecArg, ParamsArg, Shared,
 };
 use crate::errors::{long_call, to_py, Res};
 use crate::fitted::part_getters;
@@ -42,7 +44,7 @@ impl OrientationEngine {
             })
         })
     }
-    fn with_sys<R>(&self, g: impl FnOnce(&Trained<U3>) -> R) -> PyResult<R> {
+    fn with_sys<R>(&self, g: impl FnOnce(&FittedSystem<U3>) -> R) -> PyResult<R> {
         self.with_fit(|f| g(&f.sys))
     }
 }
@@ -51,43 +53,24 @@ part_getters!(OrientationEngine);
 
 #[pymethods]
 impl OrientationEngine {
+    /// An unfitted engine of the model's parameters (a mapping, see `PositionEngine`).
     #[new]
-    #[allow(clippy::too_many_arguments)]
-    fn new(
-        n_kernels: i64,
-        alpha_z: f64,
-        beta_z: f64,
-        alpha_x: f64,
-        formulation: &str,
-        train: &str,
-        ridge: f64,
-        kernel_width: f64,
-    ) -> Res<Self> {
-        let cfg = config(
-            n_kernels,
-            alpha_z,
-            beta_z,
-            alpha_x,
-            formulation,
-            train,
-            ridge,
-            kernel_width,
-        )?;
-        Ok(OrientationEngine {
-            inner: Shared::new(OrientationDmp::new(cfg)),
-        })
+    fn new(params: ParamsArg) -> Self {
+        OrientationEngine {
+            inner: Shared::new(OrientationDmp::new(params.0)),
+        }
     }
 
     #[pyo3(signature = (t, q, tau_demo=None))]
     fn fit(
         &self,
-        py: Python<'_>,
         t: PyReadonlyArray1<'_, f64>,
         q: PyReadonlyArray2<'_, f64>,
         tau_demo: Option<f64>,
     ) -> PyResult<Vec<String>> {
+        let py = t.py();
         let t = slice1(&t);
-        let q = quats(&q, "q")?;
+        let q = quats(&q, "q", "T")?;
         let mut model = self.inner.get();
         let warnings = long_call(py, || model.fit(&t, &q, tau_demo))?;
         self.inner.set(model);
@@ -118,24 +101,18 @@ impl OrientationEngine {
         self.with_fit(|f| vec_out(py, f.initial_error.as_slice()))
     }
 
-    #[allow(clippy::too_many_arguments)]
+    /// The rollout from `q_start` to `q_goal` (4,) with `options`: `t`, `quat (K+1, 4)`,
+    /// `omega`, `omega_dot (K+1, 3)`, `phase`, `error (K+1, 3)`.
     fn rollout<'py>(
         &self,
-        py: Python<'py>,
         q_start: PyReadonlyArray1<'py, f64>,
         q_goal: PyReadonlyArray1<'py, f64>,
-        dt: f64,
-        tau: Option<f64>,
-        duration: Option<f64>,
-        rotation: RotationArg<'py>,
-        integrator: &str,
-        initial_velocity: &str,
-        branch: &str,
+        options: ExecArg,
     ) -> Res<Traj<'py>> {
+        let py = q_start.py();
         let (a, b) = (quat4(&q_start, "q_start")?, quat4(&q_goal, "q_goal")?);
-        let opts = exec_options(tau, &rotation, integrator, initial_velocity, branch)?;
         let inner = self.inner.get();
-        let tr = long_call(py, || inner.rollout(a, b, dt, duration, &opts))?;
+        let tr = long_call(py, || inner.rollout(a, b, &options.0))?;
         Ok((
             out1(py, tr.t),
             out2(py, tr.quat, 4)?,
@@ -146,26 +123,19 @@ impl OrientationEngine {
         ))
     }
 
-    #[allow(clippy::too_many_arguments)]
-    #[pyo3(signature = (q_starts, q_goals, dt, tau, duration, rotation, integrator,
-                        initial_velocity, branch, weights=None))]
+    /// Rollouts from `q_starts` to `q_goals` (B, 4), item `b` with `weights[b]` (B, N, 3)
+    /// when given; the arrays of [`OrientationEngine::rollout`] with a leading axis B.
+    #[pyo3(signature = (q_starts, q_goals, options, weights=None))]
     fn rollout_batch<'py>(
         &self,
-        py: Python<'py>,
         q_starts: PyReadonlyArray2<'py, f64>,
         q_goals: PyReadonlyArray2<'py, f64>,
-        dt: f64,
-        tau: Option<f64>,
-        duration: Option<f64>,
-        rotation: RotationArg<'py>,
-        integrator: &str,
-        initial_velocity: &str,
-        branch: &str,
+        options: ExecArg,
         weights: Option<PyReadonlyArray3<'py, f64>>,
     ) -> Res<BatchTraj<'py>> {
-        let a = quats(&q_starts, "q_starts")?;
-        let b = quats(&q_goals, "q_goals")?;
-        let opts = exec_options(tau, &rotation, integrator, initial_velocity, branch)?;
+        let py = q_starts.py();
+        let a = quats(&q_starts, "q_starts", "B")?;
+        let b = quats(&q_goals, "q_goals", "B")?;
         let w = match &weights {
             Some(arr) => {
                 let shape = self.with_sys(|s| (s.weights.ncols(), 3))?;
@@ -175,9 +145,10 @@ impl OrientationEngine {
         };
         let inner = self.inner.get();
         let n = a.len();
+        let opts = &options.0;
         let tr = long_call(py, || match &w {
-            Some(w) => inner.rollout_batch_weights(&a, &b, w, dt, duration, &opts),
-            None => inner.rollout_batch(&a, &b, dt, duration, &opts),
+            Some(w) => inner.rollout_batch_weights(&a, &b, w, opts),
+            None => inner.rollout_batch(&a, &b, opts),
         })?;
         let k = tr.t.len();
         Ok((
@@ -199,34 +170,16 @@ impl OrientationEngine {
         })
     }
 
-    #[allow(clippy::too_many_arguments)]
-    #[pyo3(signature = (q_start, q_goal, tau, rotation, integrator, initial_velocity, branch,
-                        phase_stop=0.0, goal_filter=None))]
+    /// A runner at the start state from `q_start` to `q_goal` (4,) with `options`.
     fn start(
         &self,
         q_start: PyReadonlyArray1<'_, f64>,
         q_goal: PyReadonlyArray1<'_, f64>,
-        tau: Option<f64>,
-        rotation: RotationArg<'_>,
-        integrator: &str,
-        initial_velocity: &str,
-        branch: &str,
-        phase_stop: f64,
-        goal_filter: Option<f64>,
+        options: ExecArg,
     ) -> Res<OrientationRunner> {
         let (a, b) = (quat4(&q_start, "q_start")?, quat4(&q_goal, "q_goal")?);
-        let opts = crate::convert::loop_options(
-            tau,
-            &rotation,
-            integrator,
-            initial_velocity,
-            branch,
-            phase_stop,
-            goal_filter,
-            &None,
-        )?;
         Ok(OrientationRunner {
-            inner: self.inner.with(|d| d.start(a, b, &opts))?,
+            inner: self.inner.with(|d| d.start(a, b, &options.0))?,
         })
     }
 }
@@ -288,8 +241,9 @@ impl OrientationRunner {
         })
     }
 
+    /// Changes the goal `(4,)`, `w, x, y, z` (see the core's `OrientationRunner::set_goal`).
     fn set_goal(&mut self, q_goal: &Bound<'_, PyAny>) -> Res<()> {
-        Ok(self.inner.set_goal(quat4_any(q_goal, "q_goal")?)?)
+        Ok(self.inner.set_goal(fixed(q_goal, "q_goal")?)?)
     }
 
     #[getter]
@@ -338,7 +292,7 @@ impl OrientationRunner {
     }
 }
 
-/// The optional inputs of an orientation step, converted.
+/// The optional inputs of an orientation step, read onto the stack (no allocation).
 struct Fed {
     q: Option<[f64; 4]>,
     omega: Option<[f64; 3]>,
@@ -354,10 +308,10 @@ impl Fed {
         coupling: Option<&Bound<'_, PyAny>>,
     ) -> Res<Fed> {
         Ok(Fed {
-            q: opt_quat(q, "q")?,
-            omega: opt_vec3(omega, "omega")?,
-            actual_q: opt_quat(actual_q, "actual_q")?,
-            coupling: opt_vec3(coupling, "coupling")?,
+            q: opt_fixed(q, "q")?,
+            omega: opt_fixed(omega, "omega")?,
+            actual_q: opt_fixed(actual_q, "actual_q")?,
+            coupling: opt_fixed(coupling, "coupling")?,
         })
     }
 

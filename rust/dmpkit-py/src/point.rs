@@ -1,15 +1,15 @@
 //! `PositionEngine` / `PositionRunner` (3-D) and `DmpEngine` / `DmpRunner` (any dimension):
 //! thin newtypes over the core's point DMPs, written once for both.
 
-use dmpkit_core::{Dmp, Dyn, Model, PointFit, Runner, Trained, U3};
+use dmpkit_core::{Dmp, Dyn, FittedSystem, Model, PointFit, Runner, U3};
 use numpy::{PyArray1, PyArray2, PyArray3, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3};
 use pyo3::prelude::*;
 
 use crate::convert::{
-    config, exec_options, loop_options, opt_vector, out1, out2, out3, real, real_vector_any,
-    slice1, slice2, slice3, step_into, vec_out, ObstacleArg, RotationArg, Shared,
+    all_absent, out1, out2, out3, read_step_input, real, slice1, slice2, slice3, step_into,
+    vec_out, ExecArg, ParamsArg, Shared,
 };
-use crate::errors::{long_call, to_py, Res};
+use crate::errors::{invalid_input, long_call, to_py, Res};
 use crate::fitted::part_getters;
 
 type Traj<'py> = (
@@ -43,7 +43,7 @@ macro_rules! point_classes {
                     .with(|d| d.fitted().map(g))
                     .ok_or_else(|| to_py(dmpkit_core::DmpError::NotFitted { what: "DMP" }))
             }
-            fn with_sys<R>(&self, g: impl FnOnce(&Trained<$dim>) -> R) -> PyResult<R> {
+            fn with_sys<R>(&self, g: impl FnOnce(&FittedSystem<$dim>) -> R) -> PyResult<R> {
                 self.with_fit(|f| g(&f.sys))
             }
         }
@@ -52,31 +52,13 @@ macro_rules! point_classes {
 
         #[pymethods]
         impl $engine {
+            /// An unfitted engine of the model's parameters (a mapping: `n_kernels`,
+            /// `alpha_z`, `beta_z`, `alpha_x`, `formulation`, `train`, `ridge`, `kernel_width`).
             #[new]
-            #[allow(clippy::too_many_arguments)]
-            fn new(
-                n_kernels: i64,
-                alpha_z: f64,
-                beta_z: f64,
-                alpha_x: f64,
-                formulation: &str,
-                train: &str,
-                ridge: f64,
-                kernel_width: f64,
-            ) -> Res<Self> {
-                let cfg = config(
-                    n_kernels,
-                    alpha_z,
-                    beta_z,
-                    alpha_x,
-                    formulation,
-                    train,
-                    ridge,
-                    kernel_width,
-                )?;
-                Ok($engine {
-                    inner: Shared::new(Dmp::new(cfg)),
-                })
+            fn new(params: ParamsArg) -> Self {
+                $engine {
+                    inner: Shared::new(Dmp::new(params.0)),
+                }
             }
 
             /// Fits `t (T,)`, `y (T, D)`; the arrays are read in place while the GIL is
@@ -84,29 +66,29 @@ macro_rules! point_classes {
             #[pyo3(signature = (t, y, y_dot=None, y_ddot=None, tau_demo=None))]
             fn fit(
                 &self,
-                py: Python<'_>,
                 t: PyReadonlyArray1<'_, f64>,
                 y: PyReadonlyArray2<'_, f64>,
                 y_dot: Option<PyReadonlyArray2<'_, f64>>,
                 y_ddot: Option<PyReadonlyArray2<'_, f64>>,
                 tau_demo: Option<f64>,
             ) -> PyResult<Vec<String>> {
+                let py = t.py();
                 let t = slice1(&t);
                 let fixed = <$dim as dmpkit_core::Dim>::try_to_usize();
-                let (y, rows, d) = slice2(&y, fixed, "y")?;
+                let (y, rows, d) = slice2(&y, fixed, "y", "T")?;
                 if rows != t.len() {
-                    return Err(crate::errors::bad(
+                    return Err(invalid_input(
                         "y",
                         format!("expected {} rows (one per time stamp), got {rows}", t.len()),
                     ));
                 }
                 let yd = y_dot
                     .as_ref()
-                    .map(|a| slice2(a, Some(d), "y_dot"))
+                    .map(|a| slice2(a, Some(d), "y_dot", "T"))
                     .transpose()?;
                 let ydd = y_ddot
                     .as_ref()
-                    .map(|a| slice2(a, Some(d), "y_ddot"))
+                    .map(|a| slice2(a, Some(d), "y_ddot", "T"))
                     .transpose()?;
                 let mut model = self.inner.get();
                 let warnings = long_call(py, || {
@@ -145,28 +127,18 @@ macro_rules! point_classes {
                 self.with_fit(|f| vec_out(py, f.goal.as_slice()))
             }
 
-            #[allow(clippy::too_many_arguments)]
-            #[pyo3(signature = (start, goal, dt, tau, duration, rotation, integrator,
-                                initial_velocity, obstacles=None))]
+            /// The rollout from `start` to `goal` (D,) with `options` (an `ExecOptions`):
+            /// `t (K+1,)`, `pos`, `vel`, `acc (K+1, D)`, `phase (K+1,)`.
             fn rollout<'py>(
                 &self,
-                py: Python<'py>,
                 start: PyReadonlyArray1<'py, f64>,
                 goal: PyReadonlyArray1<'py, f64>,
-                dt: f64,
-                tau: Option<f64>,
-                duration: Option<f64>,
-                rotation: RotationArg<'py>,
-                integrator: &str,
-                initial_velocity: &str,
-                obstacles: ObstacleArg<'py>,
+                options: ExecArg,
             ) -> Res<Traj<'py>> {
+                let py = start.py();
                 let (s, g) = (slice1(&start), slice1(&goal));
-                let opts = loop_options(
-                    tau, &rotation, integrator, initial_velocity, "demo", 0.0, None, &obstacles,
-                )?;
                 let inner = self.inner.get();
-                let tr = long_call(py, || inner.rollout(&s, &g, dt, duration, &opts))?;
+                let tr = long_call(py, || inner.rollout(&s, &g, &options.0))?;
                 let d = tr.dims;
                 Ok((
                     out1(py, tr.t),
@@ -177,26 +149,20 @@ macro_rules! point_classes {
                 ))
             }
 
-            #[allow(clippy::too_many_arguments)]
-            #[pyo3(signature = (starts, goals, dt, tau, duration, rotation, integrator,
-                                                                initial_velocity, weights=None))]
+            /// Rollouts from `starts` to `goals` (B, D), item `b` with `weights[b]`
+            /// `(B, N, D)` when given: `t`, `pos`, `vel`, `acc (B, K+1, D)`, `phase`.
+            #[pyo3(signature = (starts, goals, options, weights=None))]
             fn rollout_batch<'py>(
                 &self,
-                py: Python<'py>,
                 starts: PyReadonlyArray2<'py, f64>,
                 goals: PyReadonlyArray2<'py, f64>,
-                dt: f64,
-                tau: Option<f64>,
-                duration: Option<f64>,
-                rotation: RotationArg<'py>,
-                integrator: &str,
-                initial_velocity: &str,
+                options: ExecArg,
                 weights: Option<PyReadonlyArray3<'py, f64>>,
             ) -> Res<BatchTraj<'py>> {
+                let py = starts.py();
                 let d = self.inner.with(|m| m.dims());
-                let (s, b, _) = slice2(&starts, d, "starts")?;
-                let (g, _, _) = slice2(&goals, d, "goals")?;
-                let opts = exec_options(tau, &rotation, integrator, initial_velocity, "demo")?;
+                let (s, b, _) = slice2(&starts, d, "starts", "B")?;
+                let (g, _, _) = slice2(&goals, d, "goals", "B")?;
                 let w = match &weights {
                     Some(a) => {
                         let shape = self.with_sys(|s| (s.weights.ncols(), s.weights.nrows()))?;
@@ -205,9 +171,10 @@ macro_rules! point_classes {
                     None => None,
                 };
                 let inner = self.inner.get();
+                let opts = &options.0;
                 let tr = long_call(py, || match &w {
-                    Some(w) => inner.rollout_batch_weights(&s, &g, w, dt, duration, &opts),
-                    None => inner.rollout_batch(&s, &g, dt, duration, &opts),
+                    Some(w) => inner.rollout_batch_weights(&s, &g, w, opts),
+                    None => inner.rollout_batch(&s, &g, opts),
                 })?;
                 let (k, d) = (tr.t.len(), tr.dims);
                 Ok((
@@ -228,35 +195,17 @@ macro_rules! point_classes {
                 })
             }
 
-            #[allow(clippy::too_many_arguments)]
-            #[pyo3(signature = (start, goal, tau, rotation, integrator, initial_velocity,
-                                phase_stop=0.0, goal_filter=None, obstacles=None))]
+            /// A runner at the start state from `start` to `goal` (D,) with `options`.
             fn start(
                 &self,
                 start: PyReadonlyArray1<'_, f64>,
                 goal: PyReadonlyArray1<'_, f64>,
-                tau: Option<f64>,
-                rotation: RotationArg<'_>,
-                integrator: &str,
-                initial_velocity: &str,
-                phase_stop: f64,
-                goal_filter: Option<f64>,
-                obstacles: ObstacleArg<'_>,
+                options: ExecArg,
             ) -> Res<$runner> {
                 let (s, g) = (slice1(&start), slice1(&goal));
-                let opts = loop_options(
-                    tau,
-                    &rotation,
-                    integrator,
-                    initial_velocity,
-                    "demo",
-                    phase_stop,
-                    goal_filter,
-                    &obstacles,
-                )?;
-                Ok($runner {
-                    inner: self.inner.with(|d| d.start(&s, &g, &opts))?,
-                })
+                let inner = self.inner.with(|d| d.start(&s, &g, &options.0))?;
+                let inputs = PointInputs::new(inner.dims());
+                Ok($runner { inner, inputs })
             }
         }
 
@@ -266,6 +215,8 @@ macro_rules! point_classes {
         pub struct $runner {
             /// The core runner.
             pub inner: Runner<$dim>,
+            /// The optional inputs of a step, read into buffers made at the start.
+            inputs: PointInputs,
         }
 
         #[pymethods]
@@ -282,8 +233,11 @@ macro_rules! point_classes {
                 coupling: Option<&Bound<'_, PyAny>>,
             ) -> Res<()> {
                 let dt = real(dt, "dt")?;
-                let fed = PointFed::read(y, yd, actual, coupling, self.inner.dims())?;
-                Ok(self.run_fed(&fed, dt)?)
+                if all_absent(&[y, yd, actual, coupling]) {
+                    return Ok(self.inner.step(dt)?);
+                }
+                let given = self.inputs.read(y, yd, actual, coupling)?;
+                Ok(self.run_given(dt, given)?)
             }
 
             /// [`step`], then writes `pos (D), vel (D), acc (D), phase` into `out` (3D + 1,).
@@ -298,18 +252,28 @@ macro_rules! point_classes {
                 coupling: Option<&Bound<'_, PyAny>>,
             ) -> Res<()> {
                 let n = 3 * self.inner.dims() + 1;
-                let fed = PointFed::read(y, yd, actual, coupling, self.inner.dims())?;
+                let given = if all_absent(&[y, yd, actual, coupling]) {
+                    None
+                } else {
+                    Some(self.inputs.read(y, yd, actual, coupling)?)
+                };
                 step_into(dt, out, n, |dt, o| {
-                    self.run_fed(&fed, dt)?;
+                    match given {
+                        Some(g) => self.run_given(dt, g)?,
+                        None => self.inner.step(dt)?,
+                    }
                     self.inner.write_state(o);
                     Ok(())
                 })
             }
 
+            /// Changes the goal `(D,)` (see the core's `Runner::set_goal`).
             fn set_goal(&mut self, goal: &Bound<'_, PyAny>) -> Res<()> {
-                let d = self.inner.dims();
-                let g = real_vector_any(goal, "goal", d, &format!("{d} real numbers"))?;
-                Ok(self.inner.set_goal(&g)?)
+                let g = &mut self.inputs.goal;
+                if !read_step_input(Some(goal), "goal", g)? {
+                    return Err(invalid_input("goal", "must be given, not None".into()).into());
+                }
+                Ok(self.inner.set_goal(g)?)
             }
 
             #[getter]
@@ -361,23 +325,19 @@ macro_rules! point_classes {
         }
 
         impl $runner {
-            /// One step with the inputs of `fed`: the open-loop step when none is given.
-            fn run_fed(&mut self, fed: &PointFed, dt: f64) -> Result<(), dmpkit_core::DmpError> {
-                let PointFed {
-                    y,
-                    yd,
-                    actual,
-                    coupling,
-                } = fed;
-                if y.is_none() && yd.is_none() && actual.is_none() && coupling.is_none() {
-                    return self.inner.step(dt);
-                }
+            /// One closed-loop step with the inputs `given` (read by [`PointInputs::read`]).
+            fn run_given(
+                &mut self,
+                dt: f64,
+                given: [bool; 4],
+            ) -> Result<(), dmpkit_core::DmpError> {
+                let f = &self.inputs;
                 self.inner.step_with(
                     dt,
-                    y.as_deref(),
-                    yd.as_deref(),
-                    actual.as_deref(),
-                    coupling.as_deref(),
+                    given[0].then_some(&f.y[..]),
+                    given[1].then_some(&f.yd[..]),
+                    given[2].then_some(&f.actual[..]),
+                    given[3].then_some(&f.coupling[..]),
                 )
             }
         }
@@ -401,28 +361,41 @@ point_classes!(
     Model::Dmp
 );
 
-/// The optional inputs of a point runner's step (math.md §11), converted; `None` for each one
-/// not given (all `None`: the open-loop step).
-struct PointFed {
-    y: Option<Vec<f64>>,
-    yd: Option<Vec<f64>>,
-    actual: Option<Vec<f64>>,
-    coupling: Option<Vec<f64>>,
+/// The optional inputs of a point runner's step (math.md §11), read into buffers of the
+/// runner's dimension made at its start, so a closed-loop step does not allocate.
+#[derive(Clone)]
+struct PointInputs {
+    y: Vec<f64>,
+    yd: Vec<f64>,
+    actual: Vec<f64>,
+    coupling: Vec<f64>,
+    goal: Vec<f64>,
 }
 
-impl PointFed {
+impl PointInputs {
+    fn new(d: usize) -> Self {
+        PointInputs {
+            y: vec![0.0; d],
+            yd: vec![0.0; d],
+            actual: vec![0.0; d],
+            coupling: vec![0.0; d],
+            goal: vec![0.0; d],
+        }
+    }
+
+    /// Reads each given input into its buffer; which of `y, yd, actual, coupling` are given.
     fn read(
+        &mut self,
         y: Option<&Bound<'_, PyAny>>,
         yd: Option<&Bound<'_, PyAny>>,
         actual: Option<&Bound<'_, PyAny>>,
         coupling: Option<&Bound<'_, PyAny>>,
-        d: usize,
-    ) -> Res<PointFed> {
-        Ok(PointFed {
-            y: opt_vector(y, "y", d)?,
-            yd: opt_vector(yd, "yd", d)?,
-            actual: opt_vector(actual, "actual", d)?,
-            coupling: opt_vector(coupling, "coupling", d)?,
-        })
+    ) -> Res<[bool; 4]> {
+        Ok([
+            read_step_input(y, "y", &mut self.y)?,
+            read_step_input(yd, "yd", &mut self.yd)?,
+            read_step_input(actual, "actual", &mut self.actual)?,
+            read_step_input(coupling, "coupling", &mut self.coupling)?,
+        ])
     }
 }
