@@ -759,6 +759,7 @@ def _start_reader(path, stop):
     return proc
 
 
+@pytest.mark.slow
 def test_a_reader_never_sees_a_torn_file(tmp_path):
     a, b = _model_pair()
     path, stop = tmp_path / "model.json", tmp_path / "stop"
@@ -777,6 +778,7 @@ def test_a_reader_never_sees_a_torn_file(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["model.json", "stop"]
 
 
+@pytest.mark.slow
 def test_two_concurrent_writers_leave_one_of_the_two_models(tmp_path):
     path, stop = tmp_path / "model.json", tmp_path / "stop"
     writer = """
@@ -855,7 +857,7 @@ def test_a_save_into_a_read_only_folder_leaves_the_old_file(tmp_path):
 
 def test_saving_onto_a_directory_fails_without_a_temporary_file(tmp_path):
     (tmp_path / "model.json").mkdir()
-    with pytest.raises(OSError):
+    with pytest.raises(dmpkit.DMPError, match="is a directory, not a regular file"):
         _model_pair()[0].save(tmp_path / "model.json")
     assert [p.name for p in tmp_path.iterdir()] == ["model.json"]
     assert (tmp_path / "model.json").is_dir()

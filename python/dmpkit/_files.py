@@ -63,18 +63,44 @@ def _fsync_directory(folder: str) -> None:
         os.close(fd)
 
 
+#: ``stat`` tests and names of the non-regular files a save refuses to replace.
+_SPECIAL = (
+    (stat.S_ISCHR, "a character device"),
+    (stat.S_ISBLK, "a block device"),
+    (stat.S_ISFIFO, "a named pipe (FIFO)"),
+    (stat.S_ISSOCK, "a socket"),
+    (stat.S_ISDIR, "a directory"),
+)
+
+
 def write_atomic(path: Any, data: bytes) -> None:
     """Write ``data`` to ``path`` atomically: a temporary file in the same folder, flushed to disk
     and renamed over ``path`` (``os.replace``), so a reader, another writer or a crash never sees
     a partial file. If anything fails the temporary file is removed and ``path`` is unchanged.
     The new file gets the permissions an ``open(path, "w")`` would leave: those of the file it
-    replaces, or ``0o666`` minus the umask for a new file. A symbolic link is followed."""
+    replaces, or ``0o666`` minus the umask for a new file. A symbolic link is followed.
+
+    Only a regular file (or a new name) is written: renaming over a device node, a named pipe
+    or a socket would replace it by a regular file for every process (saving onto ``/dev/null``
+    as root would delete the null device), so those are refused. The rename gives the path a new
+    file: other hard links to the old file keep the old content (the price of never showing a
+    partial file).
+    """
     target = _target(path)
     folder = os.path.dirname(os.path.abspath(target))
     try:
-        mode = stat.S_IMODE(os.stat(target).st_mode)
+        st = os.stat(target)
     except OSError:
         mode = 0o666 & ~_umask()
+    else:
+        for test, kind in _SPECIAL:
+            if test(st.st_mode):
+                raise DMPError(
+                    f"path: {target!r} is {kind}, not a regular file; a save writes a new file "
+                    "and renames it over the path, which would replace it: save to a regular "
+                    "file, or write model.to_json() to the stream yourself"
+                )
+        mode = stat.S_IMODE(st.st_mode)
     fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{os.path.basename(target)}.", suffix=".tmp")
     try:
         with os.fdopen(fd, "wb") as fh:

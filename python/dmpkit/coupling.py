@@ -12,6 +12,7 @@ import math
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from . import _validate as v
 
@@ -50,30 +51,45 @@ class Obstacles:
         Decay ``β >= 0`` of the steering angle (per radian).
     """
 
+    __slots__ = ("_centers", "_gamma", "_beta")
+
     def __init__(
-        self, centers: Any, gamma: float = DEFAULT_GAMMA, beta: float = DEFAULT_BETA
+        self, centers: ArrayLike, gamma: float = DEFAULT_GAMMA, beta: float = DEFAULT_BETA
     ) -> None:
         c = v.as_array(centers, "centers")
         if c.ndim == 1 and c.shape == (3,):
             c = c[None, :]
-        self.centers = v.as_rows(c, "centers", 3)
-        self.centers.setflags(write=False)
-        self.gamma = v.non_negative(gamma, "gamma")
-        self.beta = v.non_negative(beta, "beta")
+        # a copy of its own, read-only: the caller's array stays writeable and may change
+        # without changing these obstacles
+        own = np.array(v.as_rows(c, "centers", 3, rows="M"), dtype=np.float64, order="C")
+        own.setflags(write=False)
+        object.__setattr__(self, "_centers", own)
+        object.__setattr__(self, "_gamma", v.non_negative(gamma, "gamma"))
+        object.__setattr__(self, "_beta", v.non_negative(beta, "beta"))
 
-    def _arg(self) -> tuple[np.ndarray, float, float]:
-        """The engine interface's ``(centers (M, 3), gamma, beta)``."""
-        return (np.ascontiguousarray(self.centers), self.gamma, self.beta)
+    @property
+    def centers(self) -> NDArray[np.float64]:
+        """Obstacle positions, shape (M, 3) (read-only)."""
+        return self._centers  # type: ignore[no-any-return]
+
+    @property
+    def gamma(self) -> float:
+        """The gain ``γ``."""
+        return float(self._gamma)
+
+    @property
+    def beta(self) -> float:
+        """The decay ``β`` (per radian)."""
+        return float(self._beta)
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        raise AttributeError(
+            f"Obstacles are read-only (cannot set {name!r}); make new ones: "
+            "dmpkit.Obstacles(centers, gamma=..., beta=...)"
+        )
+
+    def __reduce__(self) -> tuple[type, tuple[Any, float, float]]:
+        return (Obstacles, (self._centers.copy(), self._gamma, self._beta))
 
     def __repr__(self) -> str:
         return f"Obstacles({self.centers.tolist()!r}, gamma={self.gamma!r}, beta={self.beta!r})"
-
-
-def obstacle_arg(obstacles: Any) -> tuple[np.ndarray, float, float] | None:
-    """``None`` or the engine tuple of an :class:`Obstacles` (an (M, 3) array is accepted as
-    obstacles with the default gains)."""
-    if obstacles is None:
-        return None
-    if not isinstance(obstacles, Obstacles):
-        obstacles = Obstacles(obstacles)
-    return obstacles._arg()

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import contextlib
 import numbers
+import threading
 from collections.abc import Iterator
 
 from . import _core
@@ -50,16 +51,39 @@ def set_memory_limit(nbytes: int) -> int:
     DMPError
         ``nbytes`` is not a positive integer.
     """
+    n = _checked(nbytes)
+    with _BLOCKS_LOCK:
+        if _BLOCKS:
+            # inside memory_limit blocks: the innermost block's limit changes, so that the
+            # blocks still restore what was in force before the first of them
+            _BLOCKS[-1][1] = n
+        return int(_core.set_memory_limit(n))
+
+
+def _checked(nbytes: int) -> int:
     if isinstance(nbytes, bool) or not isinstance(nbytes, numbers.Integral):
         raise DMPError(f"nbytes must be a positive integer number of bytes, got {nbytes!r:.80}")
     if not 1 <= int(nbytes) < 2**64:
         raise DMPError(f"nbytes must be in [1, 2**64 - 1], got {int(nbytes):.3e}")
-    return int(_core.set_memory_limit(int(nbytes)))
+    return int(nbytes)
+
+
+#: The ``memory_limit`` blocks open now, in the order they were entered, each ``[token,
+#: limit]``, and the limit in force before the first one: the limit is process-wide, so blocks
+#: of several threads share it; a lock keeps the stack and the core's limit consistent.
+_BLOCKS: list[list] = []
+_BASE = [0]
+_BLOCKS_LOCK = threading.Lock()
 
 
 @contextlib.contextmanager
 def memory_limit(nbytes: int) -> Iterator[None]:
     """Use another limit inside a ``with`` block (restored on exit, also on error).
+
+    The limit is process-wide (the compiled core holds one): while blocks of several threads
+    overlap, the latest block's limit applies to all of them; when a block ends, the limit of the
+    latest block still open applies again, and once every block has ended, the limit in force
+    before the first one. Blocks may end in any order.
 
     Parameters
     ----------
@@ -71,11 +95,19 @@ def memory_limit(nbytes: int) -> Iterator[None]:
     None
         The block runs with the limit set.
     """
-    previous = set_memory_limit(nbytes)
+    n = _checked(nbytes)
+    token = object()
+    with _BLOCKS_LOCK:
+        if not _BLOCKS:
+            _BASE[0] = int(_core.get_memory_limit())
+        _BLOCKS.append([token, n])
+        _core.set_memory_limit(n)
     try:
         yield
     finally:
-        set_memory_limit(previous)
+        with _BLOCKS_LOCK:
+            _BLOCKS[:] = [b for b in _BLOCKS if b[0] is not token]
+            _core.set_memory_limit(_BLOCKS[-1][1] if _BLOCKS else _BASE[0])
 
 
 def check_bytes(nbytes: float, what: str, hint: str) -> None:

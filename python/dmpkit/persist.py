@@ -30,7 +30,8 @@ PathLike = Union[str, "os.PathLike[str]"]
 
 def dumps(dmp: Any) -> str:
     """The model as JSON text (FORMAT.md), as its engine writes it (both backends write the
-    same document).
+    same document: the same fields and values, so a loaded model rolls out bit for bit alike;
+    the text itself may spell a float differently).
 
     Parameters
     ----------
@@ -53,7 +54,9 @@ def save(dmp: Any, path: PathLike) -> None:
     partial file: ``path`` holds either its old content or the whole new model. If anything
     fails the temporary file is removed and ``path`` is unchanged. The new file gets the
     permissions an ``open(path, "w")`` would leave: those of the file it replaces, or
-    ``0o666`` minus the umask for a new file.
+    ``0o666`` minus the umask for a new file. Only a regular file (or a new name) is written: a
+    device node, a named pipe or a socket at ``path`` is refused (the rename would replace it).
+    Other hard links to the old file keep the old content.
 
     Parameters
     ----------

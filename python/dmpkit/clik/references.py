@@ -77,18 +77,6 @@ def _trajectory_arrays(
     return pos, vel, qd, wd, float(dt)
 
 
-def _fk_jac(robot: Any) -> Any:
-    f = getattr(robot, "fk_jacobian", None)
-    if callable(f):
-        return f
-
-    def both(q: np.ndarray) -> tuple[Any, Any, Any]:
-        p, quat = robot.fk(q)
-        return p, quat, robot.jacobian(q)
-
-    return both
-
-
 def _workbench(workbench: Any) -> tuple[np.ndarray, np.ndarray] | None:
     if workbench is None:
         return None
@@ -149,6 +137,13 @@ class RunnerReference:
         feedback: bool,
     ):
         self.runner, self.dt, self.samples, self.feedback = runner, dt, samples, feedback
+        dims = np.shape(getattr(runner, "pos", None))
+        if dims != (3,):
+            raise DMPError(
+                f"trajectory: a runner of a {dims[0] if len(dims) == 1 else '?'}-D DMP; CLIK "
+                "tracks a 3-D position (and orientation): start a PositionDMP or CartesianDMP "
+                "(a joint-space DMP's output is a joint command, not an end-effector pose)"
+            )
         self.has_ori = hasattr(runner, "quat") and hasattr(runner, "omega")
         if self.has_ori and quat is not None:
             raise DMPError("quat: the runner has its own orientation; quat= is for position only")

@@ -55,6 +55,7 @@ seconds from 0 at :data:`~dmpkit.scenarios.DEMO_RATE_HZ`.
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
 from typing import Callable
 
@@ -70,6 +71,7 @@ __all__ = [
     "ARC_GRID_FINE",
     "POURING_APPROACH_END",
     "R_GOAL_Z",
+    "KNOB_MAX",
     "R_OUT_OF_PLANE_MAX",
     "R_VIA",
     "R_WOBBLE",
@@ -177,6 +179,20 @@ _POURING_VIA = (
 _E_Z = np.array([0.0, 0.0, 1.0])
 
 
+#: The largest size of each variation :class:`Knobs` accepts, beyond which a generated motion
+#: is no longer a demonstration a person would give: path variations of the start-goal distance
+#: itself (the path folds), a tremor of a centimetre (a shaking hand, not a tremor), a bow of a
+#: quarter turn off the demonstrated turn, an out-of-plane wobble of a millimetre (the pen leaves
+#: the paper) and tremor frequencies above half the sampling rate (aliased, not sampled).
+KNOB_MAX = {
+    "curvature": 1.0,
+    "tremor": 1e-2,
+    "orientation_bow": math.pi / 2,
+    "out_of_plane": 1e-3,
+    "tremor_band": DEMO_RATE_HZ / 2,
+}
+
+
 @dataclass(frozen=True)
 class Knobs:
     """Sizes of the random variations of :func:`generate` (all zero: :meth:`off`).
@@ -222,8 +238,9 @@ class Knobs:
     Raises
     ------
     DMPError
-        A negative or non-finite size, an ``asymmetry`` range outside ``(0.25, 0.75)`` or
-        reversed, or a ``tremor_band`` not ``0 < low <= high``.
+        A negative or non-finite size, a size above its :data:`KNOB_MAX`, an ``asymmetry``
+        range outside ``(0.25, 0.75)`` or reversed, or a ``tremor_band`` not
+        ``0 < low <= high <= DEMO_RATE_HZ / 2``.
     """
 
     curvature: float = 0.10
@@ -239,6 +256,11 @@ class Knobs:
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
                 raise DMPError(f"Knobs.{name} must be a finite number >= 0, got {show(v)}")
+            if name in KNOB_MAX and v > KNOB_MAX[name]:
+                raise DMPError(
+                    f"Knobs.{name} must be at most {KNOB_MAX[name]:g} (KNOB_MAX: beyond it the "
+                    f"motion is not a demonstration a person would give), got {show(v)}"
+                )
         if self.duration_jitter >= 1.0:
             raise DMPError(
                 f"Knobs.duration_jitter must be < 1 (a relative jitter), got "
@@ -251,9 +273,10 @@ class Knobs:
                 f"time of peak speed as a fraction of the duration), got {show(self.asymmetry)}"
             )
         lo, hi = _pair(self.tremor_band, "tremor_band")
-        if not 0.0 < lo <= hi:
+        if not 0.0 < lo <= hi <= KNOB_MAX["tremor_band"]:
             raise DMPError(
-                f"Knobs.tremor_band must be (low, high) in Hz with 0 < low <= high, got "
+                f"Knobs.tremor_band must be (low, high) in Hz with 0 < low <= high <= "
+                f"{KNOB_MAX['tremor_band']:g} (half the sampling rate), got "
                 f"{show(self.tremor_band)}"
             )
 
@@ -794,9 +817,12 @@ def generate(name: str, seed: int, knobs: Knobs = Knobs()) -> Demonstration:  # 
     Raises
     ------
     DMPError
-        Unknown scenario, or ``knobs`` not a :class:`Knobs`.
+        Unknown scenario, a seed that is not an integer >= 0, or ``knobs`` not a
+        :class:`Knobs`.
     """
     if not isinstance(knobs, Knobs):
         raise DMPError(f"knobs must be a dmpkit.study.generator.Knobs, got {show(knobs)}")
+    if isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or seed < 0:
+        raise DMPError(f"seed must be an integer >= 0, got {show(seed)}")
     d = _Draws.draw(np.random.default_rng(seed))
     return _build(name, d, knobs, ARC_GRID)

@@ -12,7 +12,9 @@
 
 use nalgebra::{Cholesky, Matrix3, Matrix4, Matrix6, Vector3, Vector6};
 
+use crate::display::{show, show_all};
 use crate::error::{DmpError, Result};
+use crate::interrupt::Ticker;
 use crate::memory;
 
 /// A serial arm of revolute joints, standard DH convention: link `i` is
@@ -300,7 +302,7 @@ pub fn track(
         return Err(DmpError::InvalidParameter {
             name: "dt",
             requirement: "> 0 and finite",
-            value: format!("{dt}"),
+            value: show(dt),
         });
     }
     for (v, name) in [
@@ -312,7 +314,7 @@ pub fn track(
             return Err(DmpError::InvalidParameter {
                 name,
                 requirement: ">= 0 and finite",
-                value: format!("{v}"),
+                value: show(v),
             });
         }
     }
@@ -342,7 +344,10 @@ pub fn track(
     let mut origins = vec![Vector3::zeros(); n];
     let mut jac = vec![Vector6::zeros(); n];
     let lam2 = gains.damping * gains.damping;
+    // a step costs a few microseconds: the ticker polls for Ctrl-C by elapsed time
+    let mut ticker = Ticker::new();
     for k in 0..k1 {
+        ticker.tick(k)?;
         let kin = arm.kinematics(&q, &mut axes, &mut origins, &mut jac);
         let qa = rotation_to_quat(&kin.r);
         out.q[k * n..(k + 1) * n].copy_from_slice(&q);
@@ -361,17 +366,7 @@ pub fn track(
         }
         let y = match Cholesky::new(a) {
             Some(ch) => ch.solve(&rhs),
-            None => {
-                return Err(DmpError::InvalidInput {
-                    name: "damping",
-                    reason: format!(
-                        "J Jᵀ + λ² I is singular at t = {:.6} s (a singular configuration with \
-                         damping = {}); use damping > 0",
-                        k as f64 * dt,
-                        gains.damping
-                    ),
-                })
-            }
+            None => return Err(singular(&a, &q, k as f64 * dt, gains.damping)),
         };
         let qdot = &mut out.qdot[k * n..(k + 1) * n];
         for (i, col) in jac.iter().enumerate() {
@@ -388,19 +383,64 @@ pub fn track(
                 qdot.iter_mut().for_each(|v| *v /= f);
             }
         }
+        if !qdot.iter().all(|v| v.is_finite()) {
+            return Err(diverged(k as f64 * dt, gains, dt));
+        }
         if k + 1 < k1 {
             for (qi, vi) in q.iter_mut().zip(qdot.iter()) {
                 *qi += vi * dt;
             }
+            if !q.iter().all(|v| v.is_finite()) {
+                return Err(diverged((k + 1) as f64 * dt, gains, dt));
+            }
         }
     }
-    if !out.q.iter().chain(&out.qdot).all(|v| v.is_finite()) {
-        return Err(DmpError::InvalidInput {
-            name: "damping",
-            reason: "the joint trajectory diverged (NaN or inf); use damping > 0".into(),
-        });
-    }
     Ok(out)
+}
+
+/// Why `J Jᵀ + λ² I` could not be factored at time `t`: values beyond the floating-point range
+/// (the configuration or the arm's lengths, not the damping), no damping at a singular
+/// configuration, or a damping too small for the size of `J Jᵀ`.
+#[cold]
+fn singular(a: &Matrix6<f64>, q: &[f64], t: f64, damping: f64) -> DmpError {
+    if !a.iter().all(|v| v.is_finite()) {
+        return DmpError::NotFinite(format!(
+            "the arm's Jacobian overflows at t = {} s (joint angles {}): the configuration or \
+             the arm's lengths are beyond the floating-point range; check their units",
+            show(t),
+            show_all(q)
+        ));
+    }
+    let hint = if damping == 0.0 {
+        "the configuration is singular and damping = 0: use damping > 0 (e.g. 0.01)".to_owned()
+    } else {
+        format!(
+            "damping = {} is too small for J Jᵀ of size {}: use a larger damping",
+            show(damping),
+            show(a.amax())
+        )
+    };
+    DmpError::InvalidInput {
+        name: "damping",
+        reason: format!(
+            "J Jᵀ + λ² I cannot be factored at t = {} s: {hint}",
+            show(t)
+        ),
+    }
+}
+
+/// A joint trajectory that left the floating-point range at time `t`.
+#[cold]
+fn diverged(t: f64, gains: ClikGains, dt: f64) -> DmpError {
+    DmpError::NotFinite(format!(
+        "the joint trajectory diverges at t = {} s (NaN or inf): with kp = {}, ko = {} and dt \
+         = {} s the loop is unstable where kp·dt or ko·dt exceeds about 1; use smaller gains or \
+         a smaller dt, and damping > 0 near singular configurations",
+        show(t),
+        show(gains.kp),
+        show(gains.ko),
+        show(dt)
+    ))
 }
 
 #[cfg(test)]
