@@ -5,11 +5,14 @@ PanicException or a silent NaN. Both backends where both have the surface."""
 
 from __future__ import annotations
 
+import math
 import os
+import re
 import signal
 import stat
 import threading
 import time
+import warnings
 
 import numpy as np
 import pytest
@@ -197,3 +200,247 @@ def test_ctrl_c_during_a_rollout_of_expensive_steps_is_answered_quickly():
     with pytest.raises(KeyboardInterrupt):
         dmp.rollout(y[0], y[-1] + 0.1, dt=1e-4, duration=1.0)  # 10^4 steps of ~1 ms
     assert time.monotonic() - start < 0.3 + 0.5 + 0.5  # the poll within 0.5 s, slack for CI
+
+
+# -- the goal filter under global ----------------------------------------------------------------
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_a_filtered_goal_passing_through_the_start_keeps_the_last_law(backend):
+    dmp = position(backend, formulation="global")
+    alpha_g, dt = 10.0, 0.002
+    run = dmp.start(Y0, G, goal_filter=alpha_g)
+    # the commanded goal whose filtered goal lands on the start at the 5th step
+    d5 = math.exp(-alpha_g * dt / run.tau) ** 5
+    gc = (Y0 - G * d5) / (1.0 - d5)
+    run.set_goal(gc)
+    goals = []
+    for _ in range(2000):
+        run.step(dt)  # never refused
+        goals.append(run.current_goal)
+    assert np.array_equal(goals[4], goals[3]), "no law at the start: the last one stays"
+    assert not np.array_equal(goals[5], goals[4]), "the filter moves on"
+    assert np.max(np.abs(run.current_goal - gc)) < 1e-6
+
+
+def test_the_filtered_goal_passing_the_start_is_the_same_on_both_backends():
+    out = []
+    for backend in BACKENDS:
+        run = position(backend, formulation="global").start(Y0, G, goal_filter=10.0)
+        d5 = math.exp(-10.0 * 0.002 / run.tau) ** 5
+        run.set_goal((Y0 - G * d5) / (1.0 - d5))
+        out.append(np.array([(run.step(0.002), run.pos.copy())[1] for _ in range(40)]))
+    assert np.max(np.abs(out[0] - out[1])) <= 1e-9
+
+
+# -- sizes ------------------------------------------------------------------------------------
+
+
+def _wide(d: int) -> tuple[np.ndarray, np.ndarray]:
+    """3 samples of ``d`` values: the data of a 2.7 MB model file for d = 20 000."""
+    t = np.array([0.0, 0.5, 1.0])
+    return t, np.outer(np.arange(3.0), 1.0 + np.arange(d) % 7)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_a_global_law_beyond_the_memory_limit_is_refused_on_both_backends(backend):
+    t, y = _wide(20_000)
+    dmp = dmpkit.DMP(n_kernels=10, backend=backend).fit(t, y)
+    for call in (
+        lambda: dmp.rollout(y[0], y[-1], dt=0.05),
+        lambda: dmp.start(y[0], y[-1]),
+        lambda: dmp.rollout_batch(y[None, 0], y[None, -1], dt=0.05),
+    ):
+        with pytest.raises(
+            dmpkit.DMPError, match=r"20000-dimensional DMP \(global\).*formulation='original'"
+        ):
+            call()
+
+
+def test_diagonal_laws_run_in_20000_dimensions():
+    t, y = _wide(20_000)
+    for formulation in ("original", "bio"):
+        dmp = dmpkit.DMP(n_kernels=10, formulation=formulation).fit(t, y)
+        tr = dmp.rollout(y[0], y[-1], dt=0.05)
+        assert tr.pos.shape == (21, 20_000) and np.isfinite(tr.pos).all()
+        run = dmp.start(y[0], y[-1])
+        run.step(0.05)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_a_batch_counts_its_items_state_on_both_backends(backend):
+    dmp = position(backend)
+    goals = G + np.zeros((1000, 3))
+    with dmpkit.memory_limit(200_000):  # the outputs fit, the 1000 executions' state does not
+        with pytest.raises(dmpkit.DMPError, match="1000 executions"):
+            dmp.rollout_batch(Y0, goals, dt=0.01, duration=0.01)
+    assert dmp.rollout_batch(Y0, goals, dt=0.01, duration=0.01).pos.shape == (1000, 2, 3)
+
+
+# -- a step never writes NaN or garbage --------------------------------------------------------
+
+
+def _orientation(backend: str):
+    from helpers import Q
+
+    return dmpkit.OrientationDMP(n_kernels=15, backend=backend).fit(T, Q)
+
+
+def _state(run) -> tuple:
+    names = ("quat", "omega", "omega_dot", "phase", "t") if hasattr(run, "quat") else ()
+    names += ("pos", "vel", "acc", "phase", "t") if hasattr(run, "pos") else ()
+    return tuple(np.array(getattr(run, n), dtype=float).tobytes() for n in names)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("omega", [1e20, 1e100, 1e200])
+def test_a_huge_measured_angular_velocity_is_refused_and_changes_nothing(backend, omega):
+    run = _orientation(backend).start(Q0, QG)
+    run.step(0.002)
+    before = _state(run)
+    out = np.zeros(11)
+    with pytest.raises(dmpkit.DMPError, match="range of floating-point numbers"):
+        run.step_into(0.002, out, omega=[omega, 0.0, 0.0])
+    assert _state(run) == before and not out.any(), "nothing written, nothing changed"
+    for _ in range(50):  # the runner goes on
+        run.step_into(0.002, out)
+    assert np.isfinite(out).all() and abs(np.linalg.norm(out[:4]) - 1.0) < 1e-12
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_a_huge_coupling_is_refused_by_every_runner_kind(backend):
+    from helpers import Q
+
+    # a position's outputs stay meaningful as long as they are finite (a length has no natural
+    # range): its coupling must overflow the acceleration; a rotation's error leaves its range
+    runs = [
+        (position(backend).start(Y0, G, tau=0.5), dict(coupling=[1.7e308, 0.0, 0.0])),
+        (_orientation(backend).start(Q0, QG), dict(coupling=[1e300, 0.0, 0.0])),
+        (
+            dmpkit.CartesianDMP(n_kernels=15, backend=backend).fit(T, Y, Q).start(Y0, G, Q0, QG),
+            dict(coupling=[0.0] * 3 + [1e300, 0.0, 0.0]),
+        ),
+    ]
+    for run, kw in runs:
+        run.step(0.002)
+        before = _state(run)
+        for _ in range(3):
+            with pytest.raises(dmpkit.DMPError, match="floating-point"):
+                run.step(0.002, **kw)
+            assert _state(run) == before
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_extreme_weights_never_give_a_nan_quaternion(backend):
+    odmp = _orientation(backend)
+    wild = odmp.with_weights(odmp.weights * 1e150)
+    try:
+        run = wild.start(Q0, QG, tau=0.1)
+    except dmpkit.DMPError:
+        return  # refused at the start: also fine
+    out = np.zeros(11)
+    for _ in range(200):
+        try:
+            run.step_into(0.002, out)
+        except dmpkit.DMPError as exc:
+            assert "floating-point" in str(exc)
+            break
+        assert np.isfinite(out).all() and np.linalg.norm(run.error) <= 1e6
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_an_acceleration_that_overflows_only_when_divided_by_tau_is_refused(backend):
+    # yd = 1e306 at tau = 0.01: z = tau yd and tau z-dot = -alpha_z z are finite (1e304,
+    # 2.5e305), the acceleration a runner reports, tau z-dot / tau^2, is not
+    run = position(backend).start(Y0, G, tau=0.01)
+    run.step(0.0001)
+    before = _state(run)
+    with pytest.raises(dmpkit.DMPError, match="floating-point"):
+        run.step(0.0001, yd=[1e306, 0.0, 0.0])
+    assert _state(run) == before
+    run.step(0.0001, yd=[1e3, 0.0, 0.0])  # a finite measurement is taken again
+    assert np.isfinite(run.vel).all() and np.isfinite(run.acc).all()
+
+
+# -- the step-size check counts the obstacles' term -------------------------------------------
+
+# At the edge of the stability region a rollout may overshoot its goal (over 500 random obstacle
+# scenes at the largest accepted step we measured at most 2.9 times the start-goal distance); a
+# divergent one leaves by orders of magnitude (38 m to 79 km from a 0.9 m reach before the
+# check counted obstacles).
+ACCEPTED_OVERSHOOT = 5.0
+
+
+def _advised_dt(message: str) -> float:
+    m = re.search(r"use dt <= ([0-9.e+-]+) s", message)
+    assert m, message
+    return float(m.group(1))
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_default_obstacles_at_a_coarse_step_are_refused_with_a_step_that_works(backend):
+    dmp = position(backend)
+    obstacles = dmpkit.Obstacles([0.5 * (Y0 + G)])
+    dmp.rollout(Y0, G, dt=0.04)  # without obstacles the step is stable
+    with pytest.raises(dmpkit.DMPError, match="obstacles of steering gain") as info:
+        dmp.rollout(Y0, G, dt=0.04, obstacles=obstacles)
+    dt = _advised_dt(str(info.value))
+    out = dmp.rollout(Y0, G, dt=dt, obstacles=obstacles, duration=3.0)
+    reach = np.linalg.norm(G - Y0)
+    assert np.linalg.norm(out.pos - G, axis=1).max() <= ACCEPTED_OVERSHOOT * reach
+    run = dmp.start(Y0, G, obstacles=obstacles)  # a runner checks its steps the same way
+    with pytest.raises(dmpkit.DMPError, match="obstacles of steering gain"):
+        run.step(0.04)
+    run.step(dt)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_a_huge_obstacle_gain_is_refused_at_a_control_step(backend):
+    # gamma = 3e7 at dt = 0.002 went 1e34 m away before
+    obstacles = dmpkit.Obstacles([0.5 * (Y0 + G)], gamma=3e7)
+    with pytest.raises(dmpkit.DMPError, match="would diverge"):
+        position(backend).rollout(Y0, G, dt=0.002, obstacles=obstacles)
+
+
+def test_both_backends_advise_the_same_largest_step():
+    scenes = [(1, 1e3, 20 / np.pi), (8, 1e3, 20 / np.pi), (2, 1e3, 0.5), (1, 1e2, 0.0), (3, 3e7, 1)]
+    for integrator in ("euler", "rk4"):
+        for m, gamma, beta in scenes:
+            obstacles = dmpkit.Obstacles(np.tile(0.5 * (Y0 + G), (m, 1)), gamma=gamma, beta=beta)
+            advised = []
+            for backend in BACKENDS:
+                with pytest.raises(dmpkit.DMPError) as info:
+                    position(backend).rollout(
+                        Y0, G, dt=10.0, obstacles=obstacles, integrator=integrator
+                    )
+                advised.append(_advised_dt(str(info.value)))
+            # both bisect the same map to 60 halvings and print 5 digits rounded down
+            assert advised[0] == pytest.approx(advised[1], rel=1e-4), (integrator, m, gamma, beta)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("integrator", ["euler", "rk4"])
+def test_random_obstacle_scenes_stay_bounded_at_the_largest_accepted_step(integrator):
+    dmp = dmpkit.PositionDMP(n_kernels=30).fit(T, Y)
+    reach = np.linalg.norm(G - Y0)
+    rng = np.random.default_rng(11)
+    checked = 0
+    while checked < 60:
+        m = int(rng.integers(1, 9))
+        gamma = float(rng.choice([1e2, 1e3, 1e4]))
+        beta = float(rng.choice([20 / np.pi, 3.0, 0.5, 0.0]))
+        centers = Y0 + (G - Y0) * rng.uniform(0.1, 0.9) + rng.normal(0, 0.05, 3)
+        obstacles = dmpkit.Obstacles(centers + rng.normal(0, 0.01, (m, 3)), gamma=gamma, beta=beta)
+        try:
+            dmp.rollout(Y0, G, dt=0.05, obstacles=obstacles, integrator=integrator)
+            dt = 0.05
+        except dmpkit.DMPError as exc:
+            dt = _advised_dt(str(exc))
+        if 3.0 / dt > 3e5:
+            continue  # too fine a step to roll out here
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", dmpkit.DMPWarning)  # long rollouts
+            out = dmp.rollout(Y0, G, dt=dt, obstacles=obstacles, integrator=integrator, duration=3)
+        far = np.linalg.norm(out.pos - G, axis=1).max()
+        assert far <= ACCEPTED_OVERSHOOT * reach, (m, gamma, beta, dt, far)
+        checked += 1

@@ -30,6 +30,9 @@ PLANAR_TURN_TOL = 1e-12
 CUSTOM_ORTHONORMAL_TOL = 1e-9
 #: `custom` R_g: ||R n_d - n|| must be <= this (math.md §5).
 CUSTOM_DIRECTION_TOL = 1e-6
+#: Largest orientation error ||e_Q|| (rad) an execution may reach: beyond it exp(-e_Q/2) no
+#: longer resolves the rotation to 1e-10 rad, so the quaternion output would be finite garbage.
+ORIENTATION_ERROR_MAX = 1e6
 #: Kernels with shifted activation below this may be skipped in the forcing sum (math.md §2).
 KERNEL_NEGLIGIBLE = 1e-16
 

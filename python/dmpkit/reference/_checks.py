@@ -7,6 +7,7 @@ message names the argument.
 
 from __future__ import annotations
 
+import cmath
 import math
 import numbers
 
@@ -19,6 +20,7 @@ from dmpkit._constants import (
     INTEGRATORS,
     MAX_ROLLOUT_SAMPLES,
     MIN_STEP_REL,
+    ORIENTATION_ERROR_MAX,
     QUAT_MIN_NORM,
     TRAIN_METHODS,
 )
@@ -159,21 +161,64 @@ def as_quaternions(name: str, value) -> np.ndarray:
     return q / np.linalg.norm(q, axis=1, keepdims=True)
 
 
-def stable_step(alpha_z: float, beta_z: float, integrator: str, dt: float, tau: float) -> None:
+def obstacle_gain(obstacles) -> float:
+    """A bound ``k`` of the obstacles' term, linear in the velocity: ``‖C‖ <= k ‖v‖`` with
+    ``k = M γ max φ e^{−βφ}`` over ``φ ∈ [0, π]`` (``M γ/(βe)``, or ``M γ π e^{−βπ}`` when
+    ``β < 1/π``); 0 without obstacles. ``obstacles``: ``(centers (M, 3), gamma, beta)`` or None."""
+    if obstacles is None:
+        return 0.0
+    centers, gamma, beta = obstacles
+    per_radian = (
+        1.0 / (beta * math.e) if beta * math.pi >= 1.0 else math.pi * math.exp(-beta * math.pi)
+    )
+    return float(len(centers)) * gamma * per_radian
+
+
+def stable_step(
+    alpha_z: float, beta_z: float, integrator: str, dt: float, tau: float, k: float = 0.0
+) -> None:
     """Refuse a step for which Euler / RK4 would diverge on the linear part of the system.
 
-    ``d/dt (y, z) = (1/τ) M (y, z)`` with ``M = [[0, 1], [−α_zβ_z, −α_z]]``: the integration is
-    stable when the amplification ``|R(hμ)|`` (``R(z) = 1 + z`` for Euler, the degree-4 Taylor
-    polynomial for RK4, ``h = dt/τ``) is at most 1 for both eigenvalues ``μ`` of ``M``.
+    ``d/dt (y, z) = (1/τ) (M (y, z) + (0, u))`` with ``M = [[0, 1], [−α_zβ_z, −α_z]]`` and the
+    obstacles' term ``u`` counted at its gain bound ``k`` (:func:`obstacle_gain`) as ``u = ik z``
+    in the plane it turns ``z`` in, held over the step: a step maps ``w = (y, z)`` to
+    ``P(hM) w + h Q(hM) (0, u)`` (Euler: ``P = I + X``, ``Q = I``; RK4: ``P`` the degree-4
+    Taylor polynomial of the exponential, ``Q(X) = I + X/2 + X²/6 + X³/24``; ``h = dt/τ``), and
+    the integration is stable when that 2 × 2 complex map's spectral radius is at most 1.
     """
 
+    def eigenvalues(k: float) -> np.ndarray:
+        # the roots of μ² + (α_z − ik)μ + α_zβ_z in closed form, as the compiled core computes
+        # them: exact at the double root of critical damping (a companion matrix's are not)
+        c = complex(alpha_z, -k)
+        try:
+            r = cmath.sqrt(c * c - 4.0 * alpha_z * beta_z)
+        except OverflowError:
+            return np.array([complex(math.inf, 0.0)] * 2)
+        return np.array([(-c + r) / 2, (-c - r) / 2])
+
+    mus = eigenvalues(k)
+
     def amplification(h: float) -> float:
-        mus = np.roots([1.0, alpha_z, alpha_z * beta_z]).astype(complex)
-        z = h * mus
         with np.errstate(all="ignore"):
-            r = 1 + z if integrator == "euler" else 1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24
-            amp = np.abs(r)
-        # NaN or inf (absurd gains or step) is never stable
+            if k == 0.0 or integrator == "euler":
+                # the map's eigenvalues are R(hμ): exact also at the double eigenvalue of
+                # critical damping, where the 2 × 2 map's would carry an error of √ε
+                z = h * mus
+                r = 1 + z if integrator == "euler" else 1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24
+                amp = np.abs(r)
+                return float(np.max(amp)) if np.all(np.isfinite(amp)) else math.inf
+            x = np.array([[0.0, h], [-h * alpha_z * beta_z, -h * alpha_z]])
+            one = np.eye(2)
+            x2 = x @ x
+            x3 = x2 @ x
+            p = one + x + x2 / 2 + x3 / 6 + x3 @ x / 24
+            q = one + x / 2 + x2 / 6 + x3 / 24
+            a = p.astype(complex)
+            a[:, 1] += 1j * h * k * q[:, 1]
+            if not np.all(np.isfinite(a)):
+                return math.inf  # absurd gains or step: never stable
+            amp = np.abs(np.linalg.eigvals(a))
         return float(np.max(amp)) if np.all(np.isfinite(amp)) else math.inf
 
     if amplification(dt / tau) <= 1.0 + 1e-12:  # the marginal |R| = 1 does not grow
@@ -181,23 +226,36 @@ def stable_step(alpha_z: float, beta_z: float, integrator: str, dt: float, tau: 
     # Both stability regions lie inside |hμ| < 4 (Euler: the disc |1 + z| <= 1; RK4 reaches
     # |z| ~ 2.8), so the bisection starts at most there: from a huge dt the 60 halvings would
     # not reach the boundary and would report 0 as the largest stable step.
-    mu_max = float(np.max(np.abs(np.roots([1.0, alpha_z, alpha_z * beta_z]))))
+    # (RK4 holding the obstacles' term is stable beyond 4/ρ of the eigenvalues with ``k``; its
+    # bound is that of the plain system)
+    bounding = mus if integrator == "euler" else eigenvalues(0.0)
+    mu_max = float(np.max(np.abs(bounding)))
     lo, hi = 0.0, min(dt / tau, STABILITY_RADIUS / mu_max)
     for _ in range(60):
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if amplification(mid) <= 1.0 + 1e-12 else (lo, mid)
-    setting = f"tau = {tau!r} s with alpha_z = {alpha_z!r}, beta_z = {beta_z!r}"
+    obstacles = f" and obstacles of steering gain up to {k!r}" if k > 0 else ""
+    setting = f"tau = {tau!r} s with alpha_z = {alpha_z!r}, beta_z = {beta_z!r}{obstacles}"
     largest = lo * tau
     if not (largest > 0 and np.isfinite(largest) and largest >= np.finfo(float).tiny):
+        gamma = ", and a smaller obstacle gamma" if k > 0 else ""
         raise DMPError(
             f"dt: no step size integrates {setting} stably: the gains are too large for "
-            "floating-point arithmetic; use gains of a usable size (alpha_z = 4 beta_z, e.g. 80 "
-            "and 20) or a larger tau"
+            f"floating-point arithmetic; use gains of a usable size (alpha_z = 4 beta_z, e.g. 80 "
+            f"and 20{gamma}) or a larger tau"
         )
-    other = "integrator='rk4' or a larger tau" if integrator == "euler" else "a larger tau"
+    # shown rounded down to 5 digits, so that the advised step is itself accepted
+    scale = 10.0 ** (math.floor(math.log10(largest)) - 4)
+    shown = math.floor(largest / scale) * scale
+    other = {
+        ("euler", False): "integrator='rk4' or a larger tau",
+        ("rk4", False): "a larger tau",
+        ("euler", True): "integrator='rk4', a larger tau or a smaller obstacle gamma",
+        ("rk4", True): "a larger tau or a smaller obstacle gamma",
+    }[(integrator, k > 0)]
     raise DMPError(
         f"dt: dt = {dt!r} s is too large for {setting}: the {integrator} integration would "
-        f"diverge; use dt <= {largest:.4e} s (or {other})"
+        f"diverge; use dt <= {shown:.4e} s (or {other})"
     )
 
 
@@ -224,11 +282,11 @@ def times(t: np.ndarray) -> None:
         )
 
 
-def output_memory(items: int, samples: int, per_item: int, shared: int) -> None:
-    """Refuse a whole-trajectory call whose result would exceed the memory limit: ``items``
-    rollouts of ``samples`` samples with ``per_item`` values each, plus ``shared`` values per
-    sample (time, phase)."""
-    per_rollout = samples * per_item
+def output_memory(items: int, samples: int, per_item: int, shared: int, state: int = 0) -> None:
+    """Refuse a whole-trajectory call whose result and executions would exceed the memory
+    limit: ``items`` rollouts of ``samples`` samples with ``per_item`` values each and
+    ``state`` values of their own execution, plus ``shared`` values per sample (time, phase)."""
+    per_rollout = samples * per_item + state
     nbytes = 8 * (per_rollout * items + samples * shared)
     if items <= 1:
         check_bytes(
@@ -245,6 +303,39 @@ def output_memory(items: int, samples: int, per_item: int, shared: int) -> None:
             f"a batch of {items} rollouts of {samples} samples",
             f"split the batch into chunks of at most {fit} items, or use a larger dt",
         )
+
+
+#: Vectors of the dimension D an execution holds besides its law, and those a runner adds (as
+#: the compiled core counts them, rust/dmpkit-core/src/execution.rs).
+EXECUTION_VECTORS = 4 + 5 + 12 + 3
+RUNNER_VECTORS = 5 + 5
+
+
+def execution_values(dims: int, formulation: str, runner: bool) -> int:
+    """The values one execution of a ``dims``-dimensional system holds: its law (``global``'s
+    ``s_g R_g`` is ``D x D``; a runner keeps a spare law) and its state vectors."""
+    law = 3 * dims + (dims * dims if formulation == "global" else dims)
+    return (
+        (2 if runner else 1) * law
+        + EXECUTION_VECTORS * dims
+        + (RUNNER_VECTORS * dims if runner else 0)
+    )
+
+
+def execution_memory(items: int, dims: int, formulation: str, runner: bool) -> None:
+    """Refuse ``items`` executions whose state would exceed the memory limit (the compiled
+    core's rule and message)."""
+    what = (
+        f"a {'runner' if runner else 'rollout'} of a {dims}-dimensional DMP ({formulation})"
+        if items <= 1
+        else f"{items} executions of a {dims}-dimensional DMP ({formulation})"
+    )
+    check_bytes(
+        8 * execution_values(dims, formulation, runner) * max(items, 1),
+        what,
+        "use fewer dimensions, or formulation='original' or 'bio' (whose laws grow with D, "
+        "where global's s_g R_g grows with D²)",
+    )
 
 
 #: Work values a fit holds per sample, per sample and dimension, and per kernel and dimension
@@ -277,6 +368,11 @@ def fit_memory(
     )
 
 
+class DegenerateExecution(DMPError):
+    """``global`` asked to execute with the goal at the start (math.md §7): ``s_g = 0`` and no
+    direction for ``R_g``. A goal filter passing the start keeps the last law instead."""
+
+
 OVERFLOW_IN_STEP = (
     "the step would leave the range of floating-point numbers (the state overflows); the "
     "runner's state is unchanged: check the units of the start, goal and model, and tau"
@@ -293,13 +389,32 @@ OVERFLOW_AT_GOAL = (
 )
 
 
-def finite_state(rhs, y, z, x, message: str = OVERFLOW_IN_STEP) -> None:
-    """Refuse a runner state (start, step, goal change) that, or whose acceleration, is not
-    finite."""
+def finite_state(rhs, y, z, x, message: str = OVERFLOW_IN_STEP, tau: float = 1.0) -> None:
+    """Refuse a runner state (start, step, goal change) that, or whose velocity ``z/τ`` or
+    acceleration ``rhs/τ²`` (what the runner reports), is not finite."""
     with np.errstate(all="ignore"):
-        ok = np.all(np.isfinite(y)) and np.all(np.isfinite(z)) and np.all(np.isfinite(rhs(y, z, x)))
+        r = rhs(y, z, x)
+        ok = (
+            np.all(np.isfinite(y))
+            and np.all(np.isfinite(z))
+            and np.all(np.isfinite(r))
+            and np.all(np.isfinite(z / tau))
+            and np.all(np.isfinite(r * (1.0 / (tau * tau))))
+        )
     if not (ok and np.isfinite(x)):
         raise DMPError(message)
+
+
+def usable_orientation(e, quat, omega, omega_dot) -> bool:
+    """Whether an orientation runner's outputs are usable: finite, and the error within
+    ``ORIENTATION_ERROR_MAX`` (beyond it ``exp(-e/2)`` is finite garbage)."""
+    with np.errstate(all="ignore"):
+        return bool(
+            float(np.linalg.norm(e)) <= ORIENTATION_ERROR_MAX
+            and np.all(np.isfinite(quat))
+            and np.all(np.isfinite(omega))
+            and np.all(np.isfinite(omega_dot))
+        )
 
 
 def finite_output(arrays, dt: float) -> None:

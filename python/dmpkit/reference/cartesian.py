@@ -127,7 +127,8 @@ class CartesianEngine:
             check_duration(options.duration),
         )
         # position 9 and orientation 13 values per sample; time and phase for each part
-        _checks.output_memory(1, k_steps + 1, 22, 4)
+        state = 2 * _checks.execution_values(3, self._position.formulation, False)
+        _checks.output_memory(1, k_steps + 1, 22, 4, state)
         t, pos, vel, acc, ph = self._position.rollout(start, goal, options)
         _, quat, omega, omega_dot, _, error = self._orientation.rollout(
             q_start, q_goal, _orientation_part(options)

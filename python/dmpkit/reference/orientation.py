@@ -95,7 +95,7 @@ class _OrientationLaw:
         elif self.formulation == "global":
             norm = _checks.scaled_norm(self.e0)
             if norm <= GLOBAL_REFUSE_REL * norm_d:
-                raise DMPError(
+                raise _checks.DegenerateExecution(
                     "formulation='global' cannot execute with q_goal == q_start: ||e_Q,0|| = "
                     f"{norm!r} <= {GLOBAL_REFUSE_REL}·||e_Q,0,d|| = "
                     f"{GLOBAL_REFUSE_REL * norm_d!r}, "
@@ -223,7 +223,9 @@ class OrientationEngine(EngineBase):
         fit = self._fitted()
         k_steps = _checks.time_grid_size(fit.duration_demo, fit.tau_demo, dt, runner._tau, duration)
         _checks.stable_step(self.alpha_z, self.beta_z, runner._integrator, dt, runner._tau)
-        _checks.output_memory(1, k_steps + 1, 13, 2)
+        _checks.output_memory(
+            1, k_steps + 1, 13, 2, _checks.execution_values(3, self.formulation, False)
+        )
         return _run(runner, dt, k_steps)
 
     def rollout_batch(self, q_starts, q_goals, options, weights=None):
@@ -241,7 +243,9 @@ class OrientationEngine(EngineBase):
         dur = check_duration(options.duration)
         k_steps = _checks.time_grid_size(fit.duration_demo, fit.tau_demo, dt, tau_v, dur)
         nb = q_starts.shape[0]
-        _checks.output_memory(nb, k_steps + 1, 13, 2)
+        _checks.output_memory(
+            nb, k_steps + 1, 13, 2, _checks.execution_values(3, self.formulation, False)
+        )
         t = np.arange(k_steps + 1) * dt
         ph = fit_phase_grid(self.alpha_x, tau_v, dt, k_steps)
         quat = np.empty((nb, k_steps + 1, 4))
@@ -333,11 +337,18 @@ class OrientationRunner:
         self._law = _OrientationLaw(engine, self._fit, q_start, q_goal, rotation, branch)
         self._qg_prime = self._law.qg_prime
         self._goal_cmd = self._qg_prime.copy()
+        # the goal filter's state: the goal in use, but while it passes the start orientation
+        # under global (no law there: the last one stays in use)
+        self._filtered = self._qg_prime.copy()
         self._e = self._law.e0.copy()
         self._z = self._law.initial_z(initial_velocity)
         self._x = 1.0
         self._t = 0.0
-        _checks.finite_state(self._law.rhs, self._e, self._z, 1.0, _checks.OVERFLOW_AT_START)
+        _checks.finite_state(
+            self._law.rhs, self._e, self._z, 1.0, _checks.OVERFLOW_AT_START, tau=self._tau
+        )
+        if not self._outputs_ok():
+            raise DMPError(_checks.OVERFLOW_AT_START)
 
     def _check_stable(self, dt: float) -> None:
         if dt != getattr(self, "_stable_dt", None):  # checked once per step size
@@ -384,16 +395,31 @@ class OrientationRunner:
             return law.rhs(ee, zz, xx) + c
 
         e, z, x = integrate_step(rhs, e0, z0, self._x, dt, self._tau, alpha_x, self._integrator)
-        _checks.finite_state(rhs, e, z, x)
+        _checks.finite_state(rhs, e, z, x, tau=self._tau)
         saved = dict(self.__dict__)
         self._e, self._z, self._x, self._c = e, z, x, c
         self._t += dt
         if goal_next is not None:
             try:
                 self._apply_goal(self._prepare_goal(goal_next))
+                self._filtered = self._qg_prime.copy()
+            except _checks.DegenerateExecution:
+                self._filtered = goal_next  # at the start orientation: the law in use stays
             except DMPError:
                 self.__dict__.update(saved)
                 raise
+        if not self._outputs_ok():
+            self.__dict__.update(saved)
+            raise DMPError(_checks.OVERFLOW_IN_STEP)
+
+    def _outputs_ok(self) -> bool:
+        """Whether ``quat``, ``omega``, ``omega_dot`` are finite and ``e_Q`` within
+        ``ORIENTATION_ERROR_MAX`` (the compiled runners refuse a step otherwise)."""
+        with np.errstate(all="ignore"):
+            # the range first: beyond it (or at inf) ``quat`` is not even computable
+            if not float(np.linalg.norm(self._e)) <= _checks.ORIENTATION_ERROR_MAX:
+                return False
+            return _checks.usable_orientation(self._e, self.quat, self.omega, self.omega_dot)
 
     def _measured_error(self, q: np.ndarray) -> np.ndarray:
         """``e_Q = 2 log(Q_g' ⊗ q̄)`` lifted to ``(θ + 2πm)u`` nearest the current ``e_Q``."""
@@ -410,7 +436,7 @@ class OrientationRunner:
         ``s = 1 − e^{−α_g dt/τ}`` (the geodesic, math.md §11); None when there is nothing to do."""
         if self._goal_filter is None:
             return None
-        g, gc = self._qg_prime, self._goal_cmd
+        g, gc = self._filtered, self._goal_cmd
         if np.array_equal(g, gc) or np.array_equal(g, -gc):
             return None
         p = quat_mul(gc, quat_conj(g))
@@ -443,7 +469,12 @@ class OrientationRunner:
         z = -self._tau * (jl_inv(-e) @ omega_now)
         c = self._c
         _checks.finite_state(
-            lambda ee, zz, xx: law.rhs(ee, zz, xx) + c, e, z, self._x, _checks.OVERFLOW_AT_GOAL
+            lambda ee, zz, xx: law.rhs(ee, zz, xx) + c,
+            e,
+            z,
+            self._x,
+            _checks.OVERFLOW_AT_GOAL,
+            tau=self._tau,
         )
         return law, qg_prime, e, z
 
@@ -461,8 +492,13 @@ class OrientationRunner:
         """
         prepared = self._prepare_goal(q_goal)
         if self._goal_filter is None:
+            saved = dict(self.__dict__)
             self._apply_goal(prepared)
+            if not self._outputs_ok():
+                self.__dict__.update(saved)
+                raise DMPError(_checks.OVERFLOW_AT_GOAL)
             self._goal_cmd = self._qg_prime.copy()
+            self._filtered = self._qg_prime.copy()
         else:
             self._goal_cmd = prepared[0].qg.copy()
 

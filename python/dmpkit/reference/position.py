@@ -73,7 +73,7 @@ class _PositionLaw:
             norm = _checks.scaled_norm(delta)
             norm_d = _checks.scaled_norm(delta_d)
             if norm <= GLOBAL_REFUSE_REL * norm_d:
-                raise DMPError(
+                raise _checks.DegenerateExecution(
                     "formulation='global' cannot execute with goal == start: ||goal - start|| = "
                     f"{norm!r} <= {GLOBAL_REFUSE_REL}·||g_d - y0_d|| = "
                     f"{GLOBAL_REFUSE_REL * norm_d!r}, so the direction n = (g - y0)/||g - y0|| "
@@ -220,13 +220,27 @@ class PositionEngine(EngineBase):
             ``y_k``, ``z_k/τ``, ``r_k/τ²``.
         phase : numpy.ndarray, shape (K+1,)
         """
-        runner = self._runner(start, goal, options, closed_loop=False)
-        dt = check_dt(options.dt)
-        duration = check_duration(options.duration)
         fit = self._fitted()
-        k_steps = _checks.time_grid_size(fit.duration_demo, fit.tau_demo, dt, runner._tau, duration)
-        _checks.stable_step(self.alpha_z, self.beta_z, runner._integrator, dt, runner._tau)
-        _checks.output_memory(1, k_steps + 1, 3 * runner.n_dims, 2)
+        d = fit.start.shape[0]
+        # the compiled core's order of checks: the points, then the time grid, then the memory
+        start = _checks.as_array("start", start, (d,))
+        goal = _checks.as_array("goal", goal, (d,))
+        dt = check_dt(options.dt)
+        tau = check_tau(options.tau, fit.tau_demo)
+        duration = check_duration(options.duration)
+        k_steps = _checks.time_grid_size(fit.duration_demo, fit.tau_demo, dt, tau, duration)
+        _checks.stable_step(
+            self.alpha_z,
+            self.beta_z,
+            options.integrator,
+            dt,
+            tau,
+            _checks.obstacle_gain(obstacles_of(options)),
+        )
+        _checks.execution_memory(1, d, self.formulation, False)
+        state = _checks.execution_values(d, self.formulation, False)
+        _checks.output_memory(1, k_steps + 1, 3 * d, 2, state)
+        runner = self._runner(start, goal, options, closed_loop=False)
         return _run(runner, dt, k_steps)
 
     def rollout_batch(self, starts, goals, options, weights=None):
@@ -244,7 +258,10 @@ class PositionEngine(EngineBase):
         tau_v = check_tau(options.tau, fit.tau_demo)
         dur = check_duration(options.duration)
         k_steps = _checks.time_grid_size(fit.duration_demo, fit.tau_demo, dt, tau_v, dur)
-        _checks.output_memory(starts.shape[0], k_steps + 1, 3 * d, 2)
+        nb = starts.shape[0]
+        _checks.execution_memory(nb, d, self.formulation, False)
+        state = _checks.execution_values(d, self.formulation, False)
+        _checks.output_memory(nb, k_steps + 1, 3 * d, 2, state)
         t = np.arange(k_steps + 1) * dt
         ph = fit_phase_grid(self.alpha_x, tau_v, dt, k_steps)
         pos = np.empty((starts.shape[0], k_steps + 1, d))
@@ -256,6 +273,7 @@ class PositionEngine(EngineBase):
 
     def start(self, start, goal, options) -> PositionRunner:
         """A runner at the math.md §7 start state, with the options of ``options``."""
+        _checks.execution_memory(1, self._fitted().start.shape[0], self.formulation, True)
         return self._runner(start, goal, options, closed_loop=True)
 
     def _runner(self, start, goal, options, closed_loop: bool) -> PositionRunner:
@@ -332,6 +350,9 @@ class PositionRunner:
         )
         self._law = _PositionLaw(engine, self._fit, start, goal, rotation)
         self._goal_cmd = self._law.g.copy()
+        # the goal filter's state: the goal in use, but while it passes the start under global
+        # (no law there: the last one stays in use)
+        self._filtered = self._law.g.copy()
         self._c = np.zeros(d)  # the coupling held over the last step (math.md §11)
         self._rotation = rotation
         self._tau = tau
@@ -341,12 +362,21 @@ class PositionRunner:
         self._z = self._law.initial_z(initial_velocity)
         self._x = 1.0
         self._t = 0.0
-        _checks.finite_state(self._law.rhs, self._y, self._z, 1.0, _checks.OVERFLOW_AT_START)
+        _checks.finite_state(
+            self._law.rhs, self._y, self._z, 1.0, _checks.OVERFLOW_AT_START, tau=self._tau
+        )
 
     def _check_stable(self, dt: float) -> None:
         if dt != getattr(self, "_stable_dt", None):  # checked once per step size
             eng = self._engine
-            _checks.stable_step(eng.alpha_z, eng.beta_z, self._integrator, dt, self._tau)
+            _checks.stable_step(
+                eng.alpha_z,
+                eng.beta_z,
+                self._integrator,
+                dt,
+                self._tau,
+                _checks.obstacle_gain(self._obstacles),
+            )
             self._stable_dt = dt
 
     def step(self, dt, y=None, yd=None, actual=None, coupling=None) -> None:
@@ -365,10 +395,17 @@ class PositionRunner:
             vecs[name] = None if val is None else _checks.as_array(name, val, (d,))
         dt = check_dt(dt)
         self._check_stable(dt)
-        law_next = None
-        if self._goal_filter is not None and np.any(self._law.g != self._goal_cmd):
-            g = filtered_goal(self._law.g, self._goal_cmd, self._goal_filter, dt, self._tau)
-            law_next = _PositionLaw(self._engine, self._fit, self._law.y0, g, self._rotation)
+        law_next = filtered = None
+        if self._goal_filter is not None and np.any(self._filtered != self._goal_cmd):
+            filtered = filtered_goal(
+                self._filtered, self._goal_cmd, self._goal_filter, dt, self._tau
+            )
+            try:
+                law_next = _PositionLaw(
+                    self._engine, self._fit, self._law.y0, filtered, self._rotation
+                )
+            except _checks.DegenerateExecution:
+                law_next = None  # the filtered goal is at the start: the law in use stays
         y0 = self._y if vecs["y"] is None else vecs["y"]
         z0 = self._z if vecs["yd"] is None else fed_velocity(self._z, vecs["yd"], self._tau)
         c = np.zeros(d) if vecs["coupling"] is None else vecs["coupling"]
@@ -386,7 +423,7 @@ class PositionRunner:
             return law.rhs(yy, zz, xx) + c
 
         y1, z1, x1 = integrate_step(rhs, y0, z0, self._x, dt, self._tau, alpha_x, self._integrator)
-        _checks.finite_state(rhs, y1, z1, x1)
+        _checks.finite_state(rhs, y1, z1, x1, tau=self._tau)
         if law_next is not None:
             _checks.finite_state(
                 lambda yy, zz, xx: law_next.rhs(yy, zz, xx) + c,
@@ -394,8 +431,11 @@ class PositionRunner:
                 z1,
                 x1,
                 _checks.OVERFLOW_AT_GOAL,
+                tau=self._tau,
             )
             self._law = law_next
+        if filtered is not None:
+            self._filtered = filtered
         self._y, self._z, self._x, self._c = y1, z1, x1, c
         self._t += dt
 
@@ -424,6 +464,7 @@ class PositionRunner:
         law = self._prepare_goal(goal)
         if self._goal_filter is None:
             self._apply_goal(law)
+            self._filtered = law.g.copy()
         self._goal_cmd = law.g.copy()
 
     def _prepare_goal(self, goal):
@@ -437,6 +478,7 @@ class PositionRunner:
                 self._z,
                 self._x,
                 _checks.OVERFLOW_AT_GOAL,
+                tau=self._tau,
             )
         return law
 

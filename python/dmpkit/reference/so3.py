@@ -131,10 +131,13 @@ def coefficients(theta: float) -> tuple[float, float, float, float, float]:
     else:
         s = math.sin(t)
         c = math.cos(t)
-        b = (t - s) / t**3
-        gamma = 1.0 / t**2 - (1.0 + c) / (2.0 * t * s)
-        c1 = (t * s - 2.0 * (1.0 - c)) / t**4
-        c2 = (3.0 * s - 2.0 * t - t * c) / t**5
+        # products, not ``**``: a float product saturates to inf, ``t**4`` raises OverflowError
+        t3 = t * t * t
+        t4 = t3 * t
+        b = (t - s) / t3
+        gamma = 1.0 / (t * t) - (1.0 + c) / (2.0 * t * s)
+        c1 = (t * s - 2.0 * (1.0 - c)) / t4
+        c2 = (3.0 * s - 2.0 * t - t * c) / (t4 * t)
     return a, b, gamma, c1, c2
 
 

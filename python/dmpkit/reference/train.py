@@ -39,10 +39,16 @@ def gradient(v, t) -> np.ndarray:
     return np.gradient(np.asarray(v, dtype=np.float64), t, axis=0, edge_order=2)
 
 
+#: The amplified coordinates ``original`` warns about one by one; more get one summary (as the
+#: compiled core does).
+SHOWN_COORDINATE_WARNINGS = 3
+
+
 def _check_original(delta: np.ndarray, what: str, delta_name: str) -> list[str]:
     """math.md §6 `original` refusal and warning on the coordinates of ``delta``."""
     norm = float(np.linalg.norm(delta))
     warnings: list[str] = []
+    amplified: list[float] = []
     axes = _AXES if delta.shape[0] == 3 else tuple(str(j) for j in range(delta.shape[0]))
     for j in range(delta.shape[0]):
         dj = abs(float(delta[j]))
@@ -57,12 +63,22 @@ def _check_original(delta: np.ndarray, what: str, delta_name: str) -> list[str]:
             )
         if dj < ORIGINAL_WARN_REL * norm:
             ratio = norm / dj
+            amplified.append(ratio)
+            if len(warnings) >= SHOWN_COORDINATE_WARNINGS:
+                continue
             warnings.append(
                 f"formulation='original': coordinate {axes[j]} (index {j}) of the {what} "
                 f"{delta_name} is only {dj / norm:.3g} of ||Δ||, so its learned forcing term is "
                 f"amplified {ratio:.3g}x by diag(Δ)^-1 and will be scaled erratically for new "
                 "goals; consider formulation='global'."
             )
+    if len(amplified) > SHOWN_COORDINATE_WARNINGS:
+        warnings.append(
+            f"formulation='original': {len(amplified) - SHOWN_COORDINATE_WARNINGS} more "
+            f"coordinates of the {what} {delta_name} (of {delta.shape[0]}) are amplified more "
+            f"than {1 / ORIGINAL_WARN_REL:.0f}x (up to {max(amplified):.3g}x); consider "
+            "formulation='global'."
+        )
     return warnings
 
 

@@ -13,8 +13,11 @@ use crate::interrupt::Ticker;
 use crate::memory;
 use crate::named::Integrator;
 use crate::options::ExecOptions;
-use crate::orientation::{OrientationDmp, OrientationRunner, OrientationTrajectory};
-use crate::point::{PositionDmp, PositionRunner, Trajectory};
+use crate::orientation::{
+    check_error_range, state_values, OrientationDmp, OrientationRunner, OrientationTrajectory,
+};
+use crate::point::{NextGoal, PositionDmp, PositionRunner, Trajectory};
+use crate::so3::Quat;
 use crate::system::{check_fit_memory, overflow_at_goal, overflow_in_step};
 
 /// Above this many demonstration samples the two parts are fitted one after the other on the
@@ -159,7 +162,13 @@ impl CartesianDmp {
         let mut run = self.start(start, goal, q0, qg, opts)?;
         let (n, dt) = (steps + 1, opts.dt);
         // position 9 and orientation 13 values per sample; time and phase of each part
-        check_output_memory(1, n, 22, 4)?;
+        check_output_memory(
+            1,
+            n,
+            22,
+            4,
+            2 * state_values(self.orientation.require_fit()?),
+        )?;
         let mut p = Trajectory {
             dims: 3,
             t: memory::time_grid(n, dt)?,
@@ -206,6 +215,7 @@ impl CartesianDmp {
             (&o.error, 3),
         ];
         check_finite_output(&arrays, dt)?;
+        check_error_range(&o.error, dt)?;
         Ok((p, o))
     }
 
@@ -251,8 +261,10 @@ impl CartesianDmp {
         }
         let fit = self.position.require_fit()?;
         let (_, steps) = grid(&fit.sys, opts)?;
-        // both parts' outputs: position 9 and orientation 13 values per sample and item
-        check_output_memory(items, steps + 1, 22, 4)?;
+        // both parts' outputs: position 9 and orientation 13 values per sample and item, and
+        // both parts' execution state
+        let state = 2 * state_values(self.orientation.require_fit()?);
+        check_output_memory(items, steps + 1, 22, 4, state)?;
         let p = match weights.0 {
             Some(w) => self
                 .position
@@ -362,35 +374,43 @@ impl CartesianRunner {
             return self.step_with(dt, &CartesianFeedback::default());
         }
         self.position.exec.check_dt(dt)?;
-        self.begin();
+        let saved = self.begin();
         let factors = self
             .position
             .exec
             .sys
             .decay_factors(dt, self.position.exec.tau);
         step_pair(self, dt, factors);
-        self.finish(overflow_in_step)
+        self.finish(saved, overflow_in_step)
     }
 
-    /// [`crate::execution::Execution::begin`] of both parts.
-    fn begin(&mut self) {
+    /// [`crate::execution::Execution::begin`] of both parts; the orientation part's goals,
+    /// which a goal change of the change may move.
+    fn begin(&mut self) -> (Quat, Quat) {
         self.position.exec.begin();
         self.orientation.exec.begin();
+        (self.orientation.goal_now, self.orientation.filtered)
     }
 
-    /// Both parts' changes kept when both states are finite, else both taken back.
-    fn finish(&mut self, refusal: fn() -> DmpError) -> Result<()> {
-        if self.position.exec.is_finite() && self.orientation.exec.is_finite() {
+    /// Both parts' changes kept when both states are finite and the orientation's outputs
+    /// usable ([`OrientationRunner::outputs_ok`]), else both taken back (the orientation's
+    /// goals to `saved`).
+    fn finish(&mut self, saved: (Quat, Quat), refusal: fn() -> DmpError) -> Result<()> {
+        if self.position.exec.is_finite()
+            && self.orientation.exec.is_finite()
+            && self.orientation.outputs_ok()
+        {
             return Ok(());
         }
-        self.rollback();
+        self.rollback(saved);
         Err(refusal())
     }
 
     /// Takes back both parts' changes.
-    fn rollback(&mut self) {
+    fn rollback(&mut self, saved: (Quat, Quat)) {
         self.position.exec.rollback();
         self.orientation.exec.rollback();
+        (self.orientation.goal_now, self.orientation.filtered) = saved;
     }
 
     /// One step of both parts in a closed loop (math.md §11): each part's measured state,
@@ -430,27 +450,31 @@ impl CartesianRunner {
             stop_error2: 0.0,
             coupling: oc,
         };
-        self.begin();
+        let saved = self.begin();
         let obstacles = self.position.obstacles.clone();
         self.position.exec.prepare_fed(&pfb, obstacles.as_deref());
         self.orientation.exec.prepare_fed(&ofb, None);
         let factors = self.position.exec.stop_factors(dt, error2);
         step_pair(self, dt, factors);
-        self.finish(overflow_in_step)?;
-        if p_next {
+        self.finish(saved, overflow_in_step)?;
+        if p_next == NextGoal::Law {
             self.position.exec.install_spare();
         }
-        if let Some(g) = o_next {
+        let o_switched = match o_next {
             // refused: the orientation part takes back its own change
-            if let Err(e) = self.orientation.change_goal(g) {
-                self.position.exec.rollback();
-                return Err(e);
-            }
-        }
-        self.finish(overflow_at_goal)?;
-        if p_next {
-            let p = &mut self.position;
-            p.goal_now.copy_from(&p.goal_work.goal);
+            Some(g) => match self.orientation.change_goal(g) {
+                Ok(switched) => Some((g, switched)),
+                Err(e) => {
+                    self.rollback(saved);
+                    return Err(e);
+                }
+            },
+            None => None,
+        };
+        self.finish(saved, overflow_at_goal)?;
+        self.position.commit_next(p_next);
+        if let Some((g, switched)) = o_switched {
+            self.orientation.commit_filtered(g, switched);
         }
         Ok(())
     }
@@ -466,22 +490,21 @@ impl CartesianRunner {
             self.position.goal_filter.is_none(),
             self.orientation.goal_filter.is_none(),
         );
-        self.begin();
+        let saved = self.begin();
         if p_now {
             self.position.exec.install_spare();
         }
         let o_goal = if o_now {
-            self.orientation.switch_goal(qg)
+            let g = self.orientation.switch_goal(qg);
+            // in use before the outputs are checked; taken back with the rest if refused
+            (self.orientation.goal_now, self.orientation.filtered) = (g, g);
+            g
         } else {
             qg
         };
-        self.finish(overflow_at_goal)?;
+        self.finish(saved, overflow_at_goal)?;
         self.position.commit_goal();
-        let o = &mut self.orientation;
-        if o_now {
-            o.goal_now = o_goal;
-        }
-        o.goal = o_goal;
+        self.orientation.goal = o_goal;
         Ok(())
     }
 

@@ -27,6 +27,10 @@ pub const PLANAR_TURN_TOL: f64 = 1e-12;
 pub const CUSTOM_ORTHONORMAL_TOL: f64 = 1e-9;
 /// `custom` R_g: `‖R n_d − n‖` must be `≤ this` (math.md §5).
 pub const CUSTOM_DIRECTION_TOL: f64 = 1e-6;
+/// Largest orientation error `‖e_Q‖` (rad) an execution may reach: beyond it the rotation the
+/// error describes, `exp(−e_Q/2)`, is no longer resolved to 1e-10 rad (the spacing of doubles
+/// near `5e5`), so the quaternion output would be finite garbage. No motion turns 80 000 times.
+pub const ORIENTATION_ERROR_MAX: f64 = 1e6;
 /// Kernels whose shifted activation is below this may be skipped in the forcing sum (math.md §2).
 pub const KERNEL_NEGLIGIBLE: f64 = 1e-16;
 /// Largest number of samples a whole-trajectory call returns; longer runs step a runner.

@@ -11,7 +11,7 @@ use crate::checks::check_positive;
 use crate::constants::MAX_ROLLOUT_SAMPLES;
 use crate::display::show;
 use crate::error::{DmpError, Result};
-use crate::formulation::Law;
+use crate::formulation::{Formulation, Law};
 use crate::linalg::{Alloc, DefaultAllocator, Vector};
 use crate::named::Integrator;
 use crate::options::ExecOptions;
@@ -45,6 +45,9 @@ where
     pub(crate) time: f64,
     /// The last step size found stable (NaN before the first step).
     checked_dt: f64,
+    /// The obstacles' steering gain bound ([`crate::Obstacles::gain`]; 0 without), part of the
+    /// step-size check.
+    steering_gain: f64,
 }
 
 /// What a change may touch, saved by [`Execution::begin`].
@@ -75,8 +78,12 @@ where
         tau: f64,
         runner: bool,
     ) -> Result<Self> {
-        let state = sys.checked_initial_state(&law, y0, opts.initial_velocity)?;
-        let spare = runner.then(|| Box::new(law.clone()));
+        let state = sys.checked_initial_state(&law, y0, opts.initial_velocity, tau)?;
+        let spare = if runner {
+            Some(Box::new(sys.new_law()?))
+        } else {
+            None
+        };
         Ok(Execution {
             scratch: Scratch::new(sys.dim()),
             saved: Saved {
@@ -95,6 +102,7 @@ where
             integrator: opts.integrator,
             time: 0.0,
             checked_dt: f64::NAN,
+            steering_gain: steering_gain(opts),
         })
     }
 
@@ -105,6 +113,7 @@ where
         check_step(
             &mut self.checked_dt,
             self.sys.gains,
+            self.steering_gain,
             self.integrator,
             dt,
             self.tau,
@@ -139,10 +148,11 @@ where
         }
     }
 
-    /// Whether the state is a finite number in every component.
+    /// Whether the state and the velocity and acceleration it reports are finite numbers in
+    /// every component (a step that would make them not finite is refused).
     #[inline]
     pub(crate) fn is_finite(&self) -> bool {
-        self.state.is_finite()
+        self.state.outputs_finite(self.tau)
     }
 
     /// Ends a change begun by [`Execution::begin`]: kept when the state is finite, else taken
@@ -262,6 +272,48 @@ where
     }
 }
 
+/// Vectors of the system's dimension an execution holds besides its law: the state (`y`, `z`,
+/// `F`, `r`), the saved state and coupling of a refusable change, the RK4 scratch (12) and the
+/// law's work vectors; a runner also a goal's work space and the binding's input buffers.
+const EXECUTION_VECTORS: u128 = 4 + 5 + 12 + 3;
+const RUNNER_VECTORS: u128 = 5 + 5;
+
+/// The values one execution of a system of `dims` dimensions holds (a runner's when
+/// `runner`): its law (twice for a runner, which keeps a spare one for goal changes) and the
+/// vectors of [`EXECUTION_VECTORS`].
+pub(crate) fn execution_values(dims: usize, formulation: Formulation, runner: bool) -> u128 {
+    let d = dims as u128;
+    let laws = if runner { 2 } else { 1 };
+    laws * Law::<nalgebra::Dyn>::values(dims, formulation)
+        + EXECUTION_VECTORS * d
+        + if runner { RUNNER_VECTORS * d } else { 0 }
+}
+
+/// Refuses `items` executions (1: a rollout or a runner, a runner's when `runner`) of a system
+/// of `dims` dimensions before they allocate, when their state would exceed the memory limit
+/// (a `global` law is `D × D`: a runner of 20 000 dimensions needs 6.4 GB).
+pub(crate) fn check_execution_memory(
+    items: usize,
+    dims: usize,
+    formulation: Formulation,
+    runner: bool,
+) -> Result<()> {
+    let values = execution_values(dims, formulation, runner).saturating_mul(items.max(1) as u128);
+    crate::memory::check(
+        crate::memory::f64_bytes(values),
+        || match (items, runner) {
+            (0 | 1, true) => format!("a runner of a {dims}-dimensional DMP ({formulation})"),
+            (0 | 1, false) => format!("a rollout of a {dims}-dimensional DMP ({formulation})"),
+            _ => format!("{items} executions of a {dims}-dimensional DMP ({formulation})"),
+        },
+        DENSE_HINT,
+    )
+}
+
+/// What to do when an execution's own state is too large.
+const DENSE_HINT: &str = "use fewer dimensions, or formulation='original' or 'bio' (whose laws \
+                          grow with D, where global's s_g R_g grows with D²)";
+
 /// Writes `y`, `z/τ`, `r/τ²` of one state into row `k` of flat `(K + 1, D)` outputs.
 #[inline]
 pub(crate) fn write_point<D: Dim>(
@@ -320,8 +372,21 @@ where
         .duration
         .unwrap_or(sys.duration_demo * tau / sys.tau_demo);
     let steps = step_count(duration, opts.dt)?;
-    check_stable(sys.gains, opts.integrator, opts.dt, tau)?;
+    check_stable(
+        sys.gains,
+        steering_gain(opts),
+        opts.integrator,
+        opts.dt,
+        tau,
+    )?;
     Ok((tau, steps))
+}
+
+/// The steering gain bound of the obstacles of `opts` (0 without obstacles).
+fn steering_gain(opts: &ExecOptions) -> f64 {
+    opts.obstacles
+        .as_deref()
+        .map_or(0.0, crate::Obstacles::gain)
 }
 
 /// `K = floor(duration/dt + 0.5)` (math.md §7 "Time grid"; half rounds up), bounded.
@@ -357,16 +422,18 @@ pub(crate) fn phase_grid(alpha_x: f64, dt: f64, tau: f64, n: usize) -> Result<Ve
     Ok(out)
 }
 
-/// Refuses a whole-trajectory call before it allocates when its result would exceed the
-/// memory limit (see `memory`): `items` rollouts (1 for a single rollout) of `samples` samples,
-/// each with `per_item` values per sample, plus `shared` values per sample (time, phase).
+/// Refuses a whole-trajectory call before it allocates when its result and its executions'
+/// state would exceed the memory limit (see `memory`): `items` rollouts (1 for a single
+/// rollout) of `samples` samples, each with `per_item` values per sample and `state` values of
+/// its own execution ([`execution_values`]), plus `shared` values per sample (time, phase).
 pub(crate) fn check_output_memory(
     items: usize,
     samples: usize,
     per_item: usize,
     shared: usize,
+    state: u128,
 ) -> Result<()> {
-    let per_rollout = samples as u128 * per_item as u128;
+    let per_rollout = samples as u128 * per_item as u128 + state;
     let values = per_rollout * items as u128 + samples as u128 * shared as u128;
     let bytes = crate::memory::f64_bytes(values);
     if items <= 1 {

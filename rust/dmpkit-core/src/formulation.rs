@@ -46,6 +46,10 @@ impl Quantity {
     }
 }
 
+/// The amplified coordinates `original` warns about one by one; more get one summary (a joint
+/// space of thousands of values would otherwise print thousands of warnings).
+const SHOWN_COORDINATE_WARNINGS: usize = 3;
+
 /// A coordinate in messages: `x`, `y`, `z` for 3-D systems, the index otherwise.
 fn coordinate(j: usize, dims: usize) -> String {
     match (dims, j) {
@@ -72,6 +76,7 @@ impl Formulation {
             Formulation::Original => {
                 let norm = scaled_norm(delta);
                 let dims = delta.len();
+                let (mut amplified, mut worst) = (0usize, 0.0f64);
                 for (j, &dj) in delta.iter().enumerate() {
                     let d = dj.abs();
                     let axis = coordinate(j, dims);
@@ -91,6 +96,11 @@ impl Formulation {
                         });
                     }
                     if d < ORIGINAL_WARN_REL * norm {
+                        amplified += 1;
+                        worst = worst.max(norm / d);
+                        if warnings.len() >= SHOWN_COORDINATE_WARNINGS {
+                            continue;
+                        }
                         warnings.push(format!(
                             "formulation 'original': {what} coordinate {axis} differs by only \
                              {:.1e} of the start-goal distance; its forcing term is amplified \
@@ -100,6 +110,15 @@ impl Formulation {
                             norm / d
                         ));
                     }
+                }
+                if amplified > SHOWN_COORDINATE_WARNINGS {
+                    warnings.push(format!(
+                        "formulation 'original': {} more {what} coordinates of {dims} are \
+                         amplified more than {:.0}x (up to {worst:.0}x); consider \
+                         formulation='global'",
+                        amplified - SHOWN_COORDINATE_WARNINGS,
+                        1.0 / ORIGINAL_WARN_REL
+                    ));
                 }
             }
             Formulation::Bio => {}
@@ -317,19 +336,32 @@ where
     DefaultAllocator: Alloc<D>,
 {
     /// A law of formulation `f` in dimension `d` with every value 0 (filled by
-    /// [`Formulation::law_into`]).
-    pub(crate) fn zeros(d: D, f: Formulation) -> Self {
+    /// [`Formulation::law_into`]). The dense `D × D` scaling of `global` is allocated fallibly
+    /// (the callers have checked its size against the memory limit, [`Law::values`]).
+    ///
+    /// # Errors
+    /// `OutOfMemory` when the machine cannot give the dense scaling.
+    pub(crate) fn zeros(d: D, f: Formulation) -> crate::error::Result<Self> {
         let m = if f.dense() {
-            Scaling::Dense(Matrix::<D>::zeros_generic(d, d))
+            let n = d.value();
+            let values = crate::memory::zeros(n.saturating_mul(n))?;
+            Scaling::Dense(Matrix::<D>::from_vec_generic(d, d, values))
         } else {
             Scaling::Diagonal(crate::linalg::zeros(d))
         };
-        Law {
+        Ok(Law {
             goal: crate::linalg::zeros(d),
             m,
             b: crate::linalg::zeros(d),
             z0_diag: crate::linalg::zeros(d),
-        }
+        })
+    }
+
+    /// The values a law of formulation `f` in `dims` dimensions holds: `D²` more for the dense
+    /// scaling of `global` (for the memory bound of an execution).
+    pub(crate) fn values(dims: usize, f: Formulation) -> u128 {
+        let d = dims as u128;
+        3 * d + if f.dense() { d * d } else { d }
     }
 
     /// The `z₀` of math.md §7 for the demonstration's scaled initial velocity `v = τ_d ẏ_d(t₀)`.
@@ -418,7 +450,7 @@ mod tests {
         new: &Vector<U3>,
         demo: &Vector<U3>,
     ) -> Result<Law<U3>> {
-        let mut law = Law::zeros(U3, f);
+        let mut law = Law::zeros(U3, f).unwrap();
         let input = LawInput {
             gains: GAINS,
             quantity: q,
@@ -567,7 +599,7 @@ mod tests {
         let demo = DVector::from_vec(vec![0.5, -0.2, 0.1, 0.7]);
         let new = DVector::from_vec(vec![-0.3, 0.9, 0.4, 0.2]);
         let zero = DVector::zeros(4);
-        let mut l = Law::zeros(Dyn(4), Formulation::Global);
+        let mut l = Law::zeros(Dyn(4), Formulation::Global).unwrap();
         let input = LawInput {
             gains: GAINS,
             quantity: Quantity::Values,

@@ -114,6 +114,16 @@ impl Ticker {
         self.check()
     }
 
+    /// A look at the clock now, whatever the stride: between the phases of a call (each a
+    /// pass over the data without ticks of its own) and per block of a blocked loop.
+    #[inline]
+    pub fn checkpoint(&mut self) -> Result<()> {
+        if !self.active {
+            return Ok(());
+        }
+        self.check()
+    }
+
     #[cold]
     fn check(&mut self) -> Result<()> {
         let now = Instant::now();

@@ -513,11 +513,10 @@ pub fn from_doc(doc: &ModelDoc) -> Result<Model> {
             show_text(&doc.kind)
         )));
     }
-    if doc.n_dims.is_some_and(|d| d != 3) {
+    if let Some(d) = doc.n_dims.filter(|&d| d != 3) {
         return Err(corrupt(format!(
-            "kind {} is 3-D, but n_dims = {:?}",
-            show_text(&doc.kind),
-            doc.n_dims
+            "kind {} is 3-D, but n_dims = {d}",
+            show_text(&doc.kind)
         )));
     }
     let pos = doc

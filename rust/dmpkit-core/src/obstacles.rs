@@ -61,6 +61,19 @@ impl Obstacles {
         })
     }
 
+    /// A bound `k` of the term's gain, linear in the velocity: `‖C‖ ≤ k ‖v‖` with
+    /// `k = M γ max_φ φ e^{−βφ}` over `φ ∈ [0, π]`, i.e. `M γ/(βe)` (at `φ = 1/β`) or
+    /// `M γ π e^{−βπ}` when `β < 1/π`. The step-size check counts it as a gyroscopic damping term
+    /// `±ik` (math.md §7, §11): the `M` terms can all steer one way, so it sums them.
+    pub fn gain(&self) -> f64 {
+        let per_radian = if self.beta * std::f64::consts::PI >= 1.0 {
+            1.0 / (self.beta * std::f64::consts::E)
+        } else {
+            std::f64::consts::PI * (-self.beta * std::f64::consts::PI).exp()
+        };
+        self.centers.len() as f64 * self.gamma * per_radian
+    }
+
     /// Number of obstacles.
     pub fn len(&self) -> usize {
         self.centers.len()

@@ -9,9 +9,11 @@ use rayon::prelude::*;
 use crate::checks::{check_point, check_positive, check_times};
 use crate::closed_loop::Feedback;
 use crate::config::DmpConfig;
+use crate::constants::ORIENTATION_ERROR_MAX;
 use crate::error::{DmpError, Result};
 use crate::execution::{
-    batch_plan, check_finite_output, check_output_memory, grid, phase_grid, Execution,
+    batch_plan, check_finite_output, check_output_memory, execution_values, grid, phase_grid,
+    Execution,
 };
 use crate::formulation::{Law, LawWork, Quantity};
 use crate::interrupt::Ticker;
@@ -22,8 +24,8 @@ use crate::parallel;
 use crate::rotation::RotationSpec;
 use crate::so3::{demo_error_branch, error_outputs, jl_inv, make_sign_continuous, quat_log, Quat};
 use crate::system::{
-    check_fit_memory, fit_system, overflow_at_goal, overflow_in_step, DemoGeometry, FittedSystem,
-    State,
+    check_fit_memory, fit_system, overflow_at_goal, overflow_at_start, overflow_in_step,
+    DemoGeometry, FittedSystem, State,
 };
 
 /// Values per sample of an orientation rollout: `quat` (4), `omega`, `omega_dot`, `error` (3
@@ -76,6 +78,31 @@ impl OrientationFit {
         self.sys
             .law_into(&Vector3::zeros(), e0, rotation, law, work)
     }
+}
+
+/// Refuses a rollout whose orientation error leaves [`ORIENTATION_ERROR_MAX`] (the quaternions
+/// it gives would be finite garbage), naming the first such sample. `error` holds 3 values per
+/// sample.
+pub(crate) fn check_error_range(error: &[f64], dt: f64) -> Result<()> {
+    let far = |e: &[f64]| {
+        let sq = e.iter().map(|c| c * c).sum::<f64>();
+        sq.is_nan() || sq > ORIENTATION_ERROR_MAX.powi(2)
+    };
+    match error.chunks_exact(3).position(far) {
+        None => Ok(()),
+        Some(k) => Err(DmpError::NotFinite(format!(
+            "the orientation error grows beyond {ORIENTATION_ERROR_MAX:e} rad at sample {k} \
+             (t = {} s), where its quaternion is no longer resolved: the goal, tau or the \
+             model's values are too large for this motion",
+            crate::display::show(k as f64 * dt)
+        ))),
+    }
+}
+
+/// The values of one rollout's execution of `fit` (3-D: a few hundred bytes, which a batch of
+/// millions multiplies).
+pub(crate) fn state_values(fit: &OrientationFit) -> u128 {
+    execution_values(3, fit.sys.formulation, false)
 }
 
 /// An orientation trajectory, samples `k = 0..=K`; quaternions `w, x, y, z`, flattened.
@@ -303,7 +330,7 @@ impl OrientationDmp {
         let (tau, steps) = grid(&fit.sys, opts)?;
         let (_, goal, mut exec) = self.prepare(q0, qg, tau, opts, false)?;
         let (n, dt) = (steps + 1, opts.dt);
-        check_output_memory(1, n, ORI_VALUES, 2)?;
+        check_output_memory(1, n, ORI_VALUES, 2, state_values(fit))?;
         let mut out = OrientationTrajectory::zeros(n, 1, dt, true)?;
         let OrientationTrajectory {
             quat,
@@ -324,6 +351,7 @@ impl OrientationDmp {
             },
         )?;
         check_finite_output(&[(quat, 4), (omega, 3), (omega_dot, 3), (error, 3)], dt)?;
+        check_error_range(error, dt)?;
         Ok(out)
     }
 
@@ -412,7 +440,7 @@ impl OrientationDmp {
         opts.check_loop(None)?;
         let (tau, steps) = grid(&fit.sys, opts)?;
         let (n, dt) = (steps + 1, opts.dt);
-        check_output_memory(q0s.len(), n, ORI_VALUES, 2)?;
+        check_output_memory(q0s.len(), n, ORI_VALUES, 2, state_values(fit))?;
         if weights.is_some() {
             // each item's system: its weights, and a copy of the basis and initial velocity
             let per_system = (per_item + 2 * fit.sys.basis.len() + 3) as u128;
@@ -481,6 +509,7 @@ impl OrientationDmp {
                         }
                         let arrays = [(&quat[..], 4), (omega, 3), (omega_dot, 3), (error, 3)];
                         check_finite_output(&arrays, dt)
+                            .and_then(|()| check_error_range(error, dt))
                             .map_err(|e| DmpError::NotFinite(format!("item {i}: {e}")))
                     })
             })??;
@@ -502,16 +531,21 @@ impl OrientationDmp {
         let tau = opts.tau_or(fit.sys.tau_demo)?;
         opts.check_loop(None)?;
         let (q0, goal, exec) = self.prepare(q0, qg, tau, opts, true)?;
-        Ok(OrientationRunner {
+        let run = OrientationRunner {
             fit: Arc::clone(fit),
             exec,
             start: q0,
             goal_now: goal,
+            filtered: goal,
             goal,
             rotation: opts.rotation.clone(),
             branch: opts.branch,
             goal_filter: opts.goal_filter,
-        })
+        };
+        if !run.outputs_ok() {
+            return Err(overflow_at_start());
+        }
+        Ok(run)
     }
 }
 
@@ -523,6 +557,9 @@ pub struct OrientationRunner {
     pub(crate) start: Quat,
     /// The goal in use, in the sign of the output (`Q_g'`; the filtered one with a filter).
     pub(crate) goal_now: Quat,
+    /// A goal filter's state, the filtered goal: `goal_now` but while it passes through the
+    /// start under `global`, where no law exists and the last one stays in use.
+    pub(crate) filtered: Quat,
     /// The commanded goal (`set_goal`); `goal_now` without a filter.
     pub(crate) goal: Quat,
     pub(crate) rotation: RotationSpec,
@@ -536,9 +573,40 @@ impl OrientationRunner {
     #[inline]
     pub fn step(&mut self, dt: f64) -> Result<()> {
         if self.goal_filter.is_none() && !self.exec.scratch.coupled {
-            return self.exec.step(dt);
+            self.exec.step(dt)?;
+            return self.keep_if_outputs_ok(self.goal_now, self.filtered, overflow_in_step);
         }
         self.step_with(dt, None, None, None, None)
+    }
+
+    /// Whether what the runner reports is usable: `Q`, `ω`, `ω̇` finite and the error within
+    /// [`ORIENTATION_ERROR_MAX`] (beyond it `Q = exp(−e_Q/2) ⊗ Q_g'` is finite garbage).
+    pub(crate) fn outputs_ok(&self) -> bool {
+        let n = self.exec.state.y.norm();
+        if n.is_nan() || n > ORIENTATION_ERROR_MAX {
+            return false;
+        }
+        let (q, w, wd) = self.sample();
+        q.to_array().iter().all(|v| v.is_finite())
+            && w.iter().chain(wd.iter()).all(|v| v.is_finite())
+    }
+
+    /// Ends a change whose execution part was kept: refused (with `refusal()`) and taken back,
+    /// the goals `goal_now` and `filtered` as they were before it included, when the outputs
+    /// are not usable ([`OrientationRunner::outputs_ok`]).
+    pub(crate) fn keep_if_outputs_ok(
+        &mut self,
+        goal_now: Quat,
+        filtered: Quat,
+        refusal: fn() -> DmpError,
+    ) -> Result<()> {
+        if self.outputs_ok() {
+            return Ok(());
+        }
+        self.exec.rollback();
+        self.goal_now = goal_now;
+        self.filtered = filtered;
+        Err(refusal())
     }
 
     /// One step in a closed loop (math.md §11): from the measured orientation `q` and angular
@@ -561,6 +629,7 @@ impl OrientationRunner {
         let fed = self.feedback(q, omega, actual_q, coupling)?;
         check_positive("dt", dt)?;
         let next = self.next_goal(dt);
+        let (goal_now, filtered) = (self.goal_now, self.filtered);
         let fb = Feedback {
             y: fed.e.as_ref().map(|v| v.as_slice()),
             yd: fed.e_dot.as_ref().map(|v| v.as_slice()),
@@ -574,12 +643,16 @@ impl OrientationRunner {
         }
         self.exec.finish(overflow_in_step)?;
         if let Some(g) = next {
-            if let Err(e) = self.change_goal(g) {
-                self.exec.rollback();
-                return Err(e);
-            }
+            let switched = self.change_goal(g)?;
+            self.commit_filtered(g, switched);
         }
-        Ok(())
+        self.keep_if_outputs_ok(goal_now, filtered, overflow_in_step)
+    }
+
+    /// The goal filter's state after a step to the filtered goal `g`: the goal in use when
+    /// its law was installed (`switched`), else `g` itself (no law: the last one stays).
+    pub(crate) fn commit_filtered(&mut self, g: Quat, switched: bool) {
+        self.filtered = if switched { self.goal_now } else { g };
     }
 
     /// A closed-loop step's inputs checked and converted to the error system's coordinates.
@@ -627,13 +700,13 @@ impl OrientationRunner {
     /// commanded one along the geodesic by `1 − e^{−α_g dt/τ}` of the way (math.md §11).
     pub(crate) fn next_goal(&self, dt: f64) -> Option<Quat> {
         let alpha_g = self.goal_filter?;
-        if self.goal_now == self.goal || self.goal_now == -self.goal {
+        if self.filtered == self.goal || self.filtered == -self.goal {
             return None;
         }
         let decay = (-alpha_g * dt / self.exec.tau).exp();
-        let p = self.goal * self.goal_now.conj();
+        let p = self.goal * self.filtered.conj();
         let p = if p.w >= 0.0 { p } else { -p };
-        Some(crate::so3::quat_exp(quat_log(p) * (1.0 - decay)) * self.goal_now)
+        Some(crate::so3::quat_exp(quat_log(p) * (1.0 - decay)) * self.filtered)
     }
 
     /// The error `e_Q = 2 log(Q_g' ⊗ q̄)` of a measured `q`, on the branch nearest the runner's
@@ -661,9 +734,12 @@ impl OrientationRunner {
             return Ok(());
         }
         self.exec.begin();
+        let (goal_now, filtered) = (self.goal_now, self.filtered);
         let goal = self.switch_goal(qg);
         self.exec.finish(overflow_at_goal)?;
         self.goal_now = goal;
+        self.filtered = goal;
+        self.keep_if_outputs_ok(goal_now, filtered, overflow_at_goal)?;
         self.goal = goal;
         Ok(())
     }
@@ -700,22 +776,29 @@ impl OrientationRunner {
     }
 
     /// A goal filter's goal change to the unit quaternion `qg` inside a change begun by
-    /// [`Execution::begin`]; refused (overflow), everything since `begin` is taken back.
-    pub(crate) fn change_goal(&mut self, qg: Quat) -> Result<()> {
+    /// [`Execution::begin`]: `true` when the goal and its law are installed, `false` when `qg`
+    /// has no law (under `global`, the filtered goal passing through the start orientation:
+    /// the last law stays in use); refused (an overflow), everything since `begin` is taken
+    /// back.
+    pub(crate) fn change_goal(&mut self, qg: Quat) -> Result<bool> {
         let (_, e0) = self.fit.exec_frame(self.start, qg, self.branch);
         let spare = self
             .exec
             .spare
             .as_deref_mut()
             .expect("a runner's spare law");
-        if let Err(e) = self.fit.law_into(&e0, &self.rotation, spare) {
-            self.exec.rollback();
-            return Err(e);
+        match self.fit.law_into(&e0, &self.rotation, spare) {
+            Ok(()) => {}
+            Err(DmpError::DegenerateExecution { .. }) => return Ok(false),
+            Err(e) => {
+                self.exec.rollback();
+                return Err(e);
+            }
         }
         let goal = self.switch_goal(qg);
         self.exec.finish(overflow_at_goal)?;
         self.goal_now = goal;
-        Ok(())
+        Ok(true)
     }
 
     /// Current `(Q, ω, ω̇)`.

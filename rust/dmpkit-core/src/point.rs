@@ -12,7 +12,8 @@ use crate::closed_loop::Feedback;
 use crate::config::DmpConfig;
 use crate::error::{DmpError, Result};
 use crate::execution::{
-    batch_plan, check_finite_output, check_output_memory, grid, phase_grid, write_point, Execution,
+    batch_plan, check_execution_memory, check_finite_output, check_output_memory, execution_values,
+    grid, phase_grid, write_point, Execution,
 };
 use crate::formulation::{LawWork, Quantity};
 use crate::interrupt::Ticker;
@@ -272,9 +273,10 @@ where
         opts.check_loop(Some(fit.dims()))?;
         let (tau, steps) = grid(&fit.sys, opts)?;
         let dt = opts.dt;
+        let (n, d, f) = (steps + 1, fit.dims(), fit.sys.formulation);
+        check_execution_memory(1, d, f, false)?;
+        check_output_memory(1, n, VALUES_PER_DIM * d, 2, execution_values(d, f, false))?;
         let law = fit.sys.law(&g, &(&g - &s), &opts.rotation)?;
-        let (n, d) = (steps + 1, fit.dims());
-        check_output_memory(1, n, VALUES_PER_DIM * d, 2)?;
         let mut out = Trajectory {
             dims: d,
             t: memory::time_grid(n, dt)?,
@@ -399,8 +401,9 @@ where
             }
         }
         let (tau, steps) = grid(&fit.sys, opts)?;
-        let (n, dt) = (steps + 1, opts.dt);
-        check_output_memory(b, n, VALUES_PER_DIM * d, 2)?;
+        let (n, dt, f) = (steps + 1, opts.dt, fit.sys.formulation);
+        check_execution_memory(b, d, f, false)?;
+        check_output_memory(b, n, VALUES_PER_DIM * d, 2, execution_values(d, f, false))?;
         if weights.is_some() {
             // each item's system: its weights, and a copy of the basis and initial velocity
             let per_system = (per_item + 2 * fit.sys.basis.len() + d) as u128;
@@ -486,6 +489,7 @@ where
         let (s, g) = (self.point(start, "start")?, self.point(goal, "goal")?);
         let tau = opts.tau_or(fit.sys.tau_demo)?;
         opts.check_loop(Some(fit.dims()))?;
+        check_execution_memory(1, fit.dims(), fit.sys.formulation, true)?;
         let law = fit.sys.law(&g, &(&g - &s), &opts.rotation)?;
         let exec = Execution::start(Arc::clone(&fit.sys), law, s.clone(), opts, tau, true)?;
         Ok(Runner {
@@ -493,6 +497,7 @@ where
             exec,
             start: s,
             goal_now: g.clone(),
+            filtered: g.clone(),
             goal: g,
             rotation: opts.rotation.clone(),
             goal_filter: opts.goal_filter,
@@ -513,6 +518,9 @@ where
     pub(crate) start: Vector<D>,
     /// The goal the system uses (the filtered goal when a goal filter is on).
     pub(crate) goal_now: Vector<D>,
+    /// A goal filter's state, the filtered goal (math.md §11): `goal_now` but while it passes
+    /// through the start under `global`, where no law exists and the last one stays in use.
+    pub(crate) filtered: Vector<D>,
     /// The commanded goal (`set_goal`); equal to `goal_now` without a filter.
     pub(crate) goal: Vector<D>,
     pub(crate) rotation: RotationSpec,
@@ -521,6 +529,18 @@ where
     /// not allocate).
     pub(crate) goal_work: GoalWork<D>,
     pub(crate) obstacles: Option<Arc<Obstacles>>,
+}
+
+/// What a goal filter's step does to the law (see [`Runner::next_goal`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum NextGoal {
+    /// No filter, or the filtered goal is the commanded one.
+    None,
+    /// A new goal and its law (in the execution's spare).
+    Law,
+    /// A new filtered goal without a law (passing through the start under `global`): the law
+    /// in use stays.
+    KeepLaw,
 }
 
 /// The next goal of a goal change or a goal filter (its law goes into the execution's spare)
@@ -598,32 +618,49 @@ where
             return Err(e);
         }
         self.exec.finish(overflow_in_step)?;
-        if next {
+        if next == NextGoal::Law {
             self.exec.install_spare();
             self.exec.finish(overflow_at_goal)?;
-            self.goal_now.copy_from(&self.goal_work.goal);
         }
+        self.commit_next(next);
         Ok(())
     }
 
     /// With a goal filter, the goal of the next step (into the goal work space) and its law
     /// (into the execution's spare), computed before anything changes (the law may be refused):
-    /// `g_c + (g − g_c)e^{−α_g dt/τ}` (math.md §11). `true` when there is a new goal.
-    pub(crate) fn next_goal(&mut self, dt: f64) -> Result<bool> {
+    /// `g_c + (g − g_c)e^{−α_g dt/τ}` (math.md §11) from the filter's state. Under `global` a
+    /// filtered goal that passes through the start has no law ([`NextGoal::KeepLaw`]): the law
+    /// of the last goal stays in use until the filter has moved past it, so the runner does not
+    /// get stuck refusing every step.
+    pub(crate) fn next_goal(&mut self, dt: f64) -> Result<NextGoal> {
         let Some(alpha_g) = self.goal_filter else {
-            return Ok(false);
+            return Ok(NextGoal::None);
         };
-        if self.goal_now == self.goal {
-            return Ok(false);
+        if self.filtered == self.goal {
+            return Ok(NextGoal::None);
         }
         check_positive("dt", dt)?;
         let decay = (-alpha_g * dt / self.exec.tau).exp();
         let w = &mut self.goal_work;
         w.goal.copy_from(&self.goal);
-        w.goal.axpy(decay, &self.goal_now, 1.0);
+        w.goal.axpy(decay, &self.filtered, 1.0);
         w.goal.axpy(-decay, &self.goal, 1.0);
-        self.law_into_spare()?;
-        Ok(true)
+        match self.law_into_spare() {
+            Ok(()) => Ok(NextGoal::Law),
+            Err(DmpError::DegenerateExecution { .. }) => Ok(NextGoal::KeepLaw),
+            Err(e) => Err(e),
+        }
+    }
+
+    /// The filter's next goal of [`Runner::next_goal`] kept, once the step (and the law, for
+    /// [`NextGoal::Law`]) succeeded.
+    pub(crate) fn commit_next(&mut self, next: NextGoal) {
+        if next != NextGoal::None {
+            self.filtered.copy_from(&self.goal_work.goal);
+        }
+        if next == NextGoal::Law {
+            self.goal_now.copy_from(&self.goal_work.goal);
+        }
     }
 
     /// The law from the start to the goal work space's goal, into the execution's spare.
@@ -676,6 +713,7 @@ where
     pub(crate) fn commit_goal(&mut self) {
         if self.goal_filter.is_none() {
             self.goal_now.copy_from(&self.goal_work.goal);
+            self.filtered.copy_from(&self.goal_work.goal);
         }
         self.goal.copy_from(&self.goal_work.goal);
     }
@@ -709,7 +747,9 @@ where
     pub fn goal(&self) -> &Vector<D> {
         &self.goal
     }
-    /// The goal the system uses now: the filtered goal with a goal filter, else [`Runner::goal`].
+    /// The goal the system uses now: the filtered goal with a goal filter (while the filtered
+    /// goal passes through the start under `global`, the last goal that has a law), else
+    /// [`Runner::goal`].
     pub fn current_goal(&self) -> &Vector<D> {
         &self.goal_now
     }

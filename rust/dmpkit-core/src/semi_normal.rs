@@ -129,7 +129,7 @@ pub fn solve(
     // in blocks of samples, so that an interruption is seen between them
     let block = crate::interrupt::TICK_EVERY;
     for k0 in (0..t).step_by(block) {
-        ticker.tick(0)?;
+        ticker.checkpoint()?;
         let ks = k0..(k0 + block).min(t);
         accumulate_gram(&rows, ks, fd, m, bw, &mut g, &mut rhs);
     }

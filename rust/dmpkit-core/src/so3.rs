@@ -92,24 +92,33 @@ impl Quat {
         if a.iter().any(|c| !c.is_finite()) {
             return Err(DmpError::InvalidInput {
                 name,
-                reason: format!("quaternion {a:?} has a non-finite component"),
+                reason: format!(
+                    "quaternion {} has a non-finite component",
+                    crate::display::show_all(&a)
+                ),
             });
         }
         // scaled by the largest component first, so huge inputs (1e200) neither overflow the
         // norm nor normalise to zero
         let s = a.iter().fold(0.0f64, |m, c| m.max(c.abs()));
-        let q = if s > 0.0 {
+        let q = if s > 0.0 && (1.0 / s).is_finite() {
             Quat::from_array(a).scale(1.0 / s)
+        } else if s > 0.0 {
+            // a subnormal largest component: 1/s overflows, dividing does not
+            Quat::from_array(a.map(|c| c / s))
         } else {
             Quat::from_array(a)
         };
         let nq = q.norm();
         let n = s * nq;
-        if n < QUAT_MIN_NORM {
+        if n.is_nan() || n < QUAT_MIN_NORM {
             return Err(DmpError::InvalidInput {
                 name,
                 reason: format!(
-                    "quaternion {a:?} has norm {n:e} < {QUAT_MIN_NORM:e}; give a unit quaternion in w, x, y, z order"
+                    "quaternion {} has norm {} < {QUAT_MIN_NORM:e}; give a unit quaternion in w, \
+                     x, y, z order",
+                    crate::display::show_all(&a),
+                    crate::display::show(n)
                 ),
             });
         }

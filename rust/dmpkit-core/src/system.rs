@@ -157,12 +157,12 @@ where
         Some(v) => v,
         None => stencil.apply(y)?,
     };
-    ticker.tick(0)?;
+    ticker.checkpoint()?;
     let ydd = match y_ddot {
         Some(v) => v,
         None => stencil.apply(&yd)?,
     };
-    ticker.tick(0)?;
+    ticker.checkpoint()?;
     let Gains { alpha_z, beta_z } = cfg.gains;
     let mut x = crate::memory::with_capacity(n)?;
     x.extend(
@@ -178,10 +178,10 @@ where
             *fi = *fi * (tau_d * tau_d) + ydi * (alpha_z * tau_d) + (yi - gi) * (alpha_z * beta_z);
         }
     }
-    ticker.tick(0)?;
+    ticker.checkpoint()?;
     cfg.formulation
         .targets(demo.quantity, &demo.delta, &mut f, &x, cfg.gains);
-    ticker.tick(0)?;
+    ticker.checkpoint()?;
     let basis = Basis::new(
         cfg.n_kernels,
         cfg.alpha_x,
@@ -218,7 +218,7 @@ where
              demonstration's units and the gains"
         )));
     }
-    ticker.tick(0)?;
+    ticker.checkpoint()?;
     let plane_normal = if y.nrows() == 3 {
         let points: Vec<Vector3<f64>> = y
             .column_iter()
@@ -328,6 +328,17 @@ where
             .chain(self.r.iter())
             .all(|v| v.is_finite())
             && self.x.is_finite()
+    }
+
+    /// Whether the state and what a runner reports of it with temporal scaling `tau` (the
+    /// velocity `z/τ` and acceleration `r/τ²`, computed as the outputs compute them) are finite:
+    /// a finite `z` can overflow when divided by a `τ < 1`.
+    #[inline]
+    pub(crate) fn outputs_finite(&self, tau: f64) -> bool {
+        let inv = 1.0 / (tau * tau);
+        self.is_finite()
+            && self.z.iter().all(|z| (z / tau).is_finite())
+            && self.r.iter().all(|r| (r * inv).is_finite())
     }
 }
 
@@ -472,13 +483,16 @@ where
         new: &Vector<D>,
         rotation: &RotationSpec,
     ) -> Result<Law<D>> {
-        let mut law = self.new_law();
+        let mut law = self.new_law()?;
         self.law_into(goal, new, rotation, &mut law, &mut LawWork::new(self.dim()))?;
         Ok(law)
     }
 
     /// A law of this system's formulation and dimension, every value 0.
-    pub(crate) fn new_law(&self) -> Law<D> {
+    ///
+    /// # Errors
+    /// `OutOfMemory` (see [`Law::zeros`]).
+    pub(crate) fn new_law(&self) -> Result<Law<D>> {
         Law::zeros(self.dim(), self.formulation)
     }
 
@@ -517,16 +531,13 @@ where
         law: &Law<D>,
         y0: Vector<D>,
         rule: InitialVelocity,
+        tau: f64,
     ) -> Result<State<D>> {
         let s = self.initial_state(law, y0, rule);
-        if s.is_finite() {
+        if s.outputs_finite(tau) {
             Ok(s)
         } else {
-            Err(DmpError::NotFinite(
-                "the motion overflows the range of floating-point numbers at its start: the \
-                 start, goal or tau are too large for this model; check their units"
-                    .into(),
-            ))
+            Err(overflow_at_start())
         }
     }
 
@@ -717,6 +728,16 @@ where
     if on {
         *r += coupling;
     }
+}
+
+/// A start whose state or outputs would leave the floating-point range.
+#[cold]
+pub(crate) fn overflow_at_start() -> DmpError {
+    DmpError::NotFinite(
+        "the motion overflows the range of floating-point numbers at its start: the start, \
+         goal or tau are too large for this model; check their units"
+            .into(),
+    )
 }
 
 /// A goal change whose new law would make the state leave the floating-point range.
