@@ -193,8 +193,11 @@ def test_memory_limit_is_adjustable_and_shared_by_backends():
 
 
 # -- Ctrl-C -----------------------------------------------------------------------------------
-#: SIGINT must stop a long call within this many seconds (polled about every 50 ms).
-INTERRUPT_LATENCY = 0.2
+#: SIGINT must stop a long call within this many seconds: the library's promise (README,
+#: "Reliability"). Calls poll about every 50 ms; the longest pass between two looks at the clock
+#: (a derivative of 2·10⁶ samples) takes up to ~100 ms, more on a loaded machine (measured
+#: 7-240 ms on 2 cores while other work ran).
+INTERRUPT_LATENCY = 0.5
 
 INTERRUPT_CASES = {
     "rollout": "d.rollout(y[0], y[-1], dt=1e-7)",
@@ -202,6 +205,32 @@ INTERRUPT_CASES = {
     "cartesian_rollout": "c.rollout(y[0], y[-1], q[0], q[-1], dt=2e-7)",
     "fit": "dmpkit.PositionDMP(n_kernels=3000, kernel_width=20.0).fit(tt, yy)",
     "cartesian_fit": "dmpkit.CartesianDMP(n_kernels=3000, kernel_width=20.0).fit(tt, yy, qq)",
+    # 200 000 samples: the two parts are fitted side by side on worker threads
+    "cartesian_fit_side_by_side": (
+        "dmpkit.CartesianDMP(n_kernels=3000, kernel_width=100.0).fit(tt[:m], yy[:m], qq[:m])"
+    ),
+    # few, expensive steps (8 000 of a 3000-D DMP): polled by the work, not the step count
+    "wide_batch": "w.rollout_batch(yw[[0] * 4], yw[[-1] * 4], dt=5e-4)",
+    # the compiled CLIK loop of a DH arm over 10⁶ samples (about 4 s)
+    "clik": "clik.track(robot, q0, ctraj)",
+}
+
+#: What a case needs besides the shared models, made before the clock starts.
+INTERRUPT_SETUP = {
+    "clik": """
+    from dmpkit import clik
+    from dmpkit.robots import KukaLWR4
+    robot = KukaLWR4()
+    s5 = 10 * t**3 - 15 * t**4 + 6 * t**5
+    yc = np.array([0.5, -0.1, 0.4]) + s5[:, None] * np.array([0.0, 0.2, 0.0])
+    th = 0.4 * s5
+    qc = np.stack([0 * th, -np.sin(th / 2), np.cos(th / 2), 0 * th], axis=1)
+    cd = dmpkit.CartesianDMP(n_kernels=20).fit(t, yc, qc)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # a rollout of 10⁶ samples
+        ctraj = cd.rollout(yc[0], [0.5, 0.2, 0.3], qc[0], qc[-1], dt=2e-6, duration=2.0)
+    q0 = clik.initial_configuration(robot, ctraj.pos[0], ctraj.quat[0])
+    """,
 }
 
 
@@ -217,6 +246,14 @@ def test_ctrl_c_stops_a_long_call(case):
     ss = u**3 * (10 - 15 * u + 6 * u**2)
     yy = np.stack([ss, 0.5 * ss, 0.2 * np.sin(np.pi * ss)], axis=1)
     qq = np.stack([np.cos(0.3 * ss), 0 * ss, np.sin(0.3 * ss), 0 * ss], axis=1)
+    m = 200_000
+    tw = np.linspace(0, 1, 50)
+    yw = np.outer(tw**2, np.linspace(0, 1, 3000) + 0.1)
+    import warnings
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the original formulation's amplification warnings
+        w = dmpkit.DMP(n_kernels=200, formulation="original").fit(tw, yw)
+    {textwrap.dedent(INTERRUPT_SETUP.get(case, "")).replace(chr(10), chr(10) + "    ")}
     import threading
     sent = []
 

@@ -10,6 +10,7 @@ import os
 import re
 import signal
 import stat
+import textwrap
 import threading
 import time
 import warnings
@@ -202,6 +203,50 @@ def test_ctrl_c_during_a_rollout_of_expensive_steps_is_answered_quickly():
     assert time.monotonic() - start < 0.3 + 0.5 + 0.5  # the poll within 0.5 s, slack for CI
 
 
+def test_a_child_forked_from_another_thread_answers_ctrl_c():
+    # the forking thread is the child's main thread: the child must poll there, not wait for
+    # the thread that was the parent's main one (which the child does not have)
+    code = textwrap.dedent(
+        """
+        import os, signal, sys, threading, time
+        import numpy as np
+        import dmpkit
+        t = np.linspace(0.0, 1.0, 501)
+        y = np.stack([t, 0.5 * t, np.sin(t)], axis=1)
+        dmp = dmpkit.PositionDMP(n_kernels=30).fit(t, y)  # the parent uses the library first
+
+        def fork_here():
+            pid = os.fork()
+            if pid == 0:
+                def press():
+                    time.sleep(0.3)
+                    os.kill(os.getpid(), signal.SIGINT)
+                threading.Thread(target=press, daemon=True).start()
+                start = time.monotonic()
+                try:
+                    dmp.rollout(y[0], y[-1], dt=1e-7)
+                except KeyboardInterrupt:
+                    os.write(1, f"interrupted {time.monotonic() - start:.3f}\\n".encode())
+                    os._exit(0)
+                os.write(1, b"finished\\n")
+                os._exit(1)
+            _, status = os.waitpid(pid, 0)
+            sys.exit(os.waitstatus_to_exitcode(status))
+
+        th = threading.Thread(target=fork_here)
+        th.start()
+        th.join()
+        """
+    )
+    import subprocess
+    import sys
+
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stdout + res.stderr
+    word, seconds = res.stdout.split()
+    assert word == "interrupted" and float(seconds) < 0.3 + 0.5, res.stdout
+
+
 # -- the goal filter under global ----------------------------------------------------------------
 
 
@@ -246,15 +291,17 @@ def _wide(d: int) -> tuple[np.ndarray, np.ndarray]:
 def test_a_global_law_beyond_the_memory_limit_is_refused_on_both_backends(backend):
     t, y = _wide(20_000)
     dmp = dmpkit.DMP(n_kernels=10, backend=backend).fit(t, y)
-    for call in (
-        lambda: dmp.rollout(y[0], y[-1], dt=0.05),
-        lambda: dmp.start(y[0], y[-1]),
-        lambda: dmp.rollout_batch(y[None, 0], y[None, -1], dt=0.05),
+    # a rollout holds one law of 20000² values (the README's 3.2 GB), a runner a spare too
+    for call, size in (
+        (lambda: dmp.rollout(y[0], y[-1], dt=0.05), "3.20 GB"),
+        (lambda: dmp.start(y[0], y[-1]), "6.41 GB"),
+        (lambda: dmp.rollout_batch(y[None, 0], y[None, -1], dt=0.05), "GB"),
     ):
         with pytest.raises(
             dmpkit.DMPError, match=r"20000-dimensional DMP \(global\).*formulation='original'"
-        ):
+        ) as info:
             call()
+        assert size in str(info.value)
 
 
 def test_diagonal_laws_run_in_20000_dimensions():
@@ -400,6 +447,15 @@ def test_a_huge_obstacle_gain_is_refused_at_a_control_step(backend):
     obstacles = dmpkit.Obstacles([0.5 * (Y0 + G)], gamma=3e7)
     with pytest.raises(dmpkit.DMPError, match="would diverge"):
         position(backend).rollout(Y0, G, dt=0.002, obstacles=obstacles)
+
+
+@pytest.mark.parametrize(("integrator", "per_tau"), [("euler", 0.0144), ("rk4", 0.0486)])
+def test_one_default_obstacle_limits_the_step_as_the_readme_says(integrator, per_tau):
+    dmp = position()
+    with pytest.raises(dmpkit.DMPError) as info:
+        dmp.rollout(Y0, G, dt=1.0, obstacles=dmpkit.Obstacles([G]), integrator=integrator)
+    tau = dmp.rollout(Y0, G).t[-1]  # the demonstration's duration: tau_d
+    assert _advised_dt(str(info.value)) / tau == pytest.approx(per_tau, abs=1e-4)
 
 
 def test_both_backends_advise_the_same_largest_step():

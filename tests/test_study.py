@@ -4,10 +4,12 @@ from the verdicts (Wilson intervals, percentiles), and every figure written."""
 from __future__ import annotations
 
 import json
+import time
 
 import numpy as np
 import pytest
 
+import dmpkit
 from dmpkit import plotting
 from dmpkit import scenarios as sc
 from dmpkit.__main__ import main
@@ -95,11 +97,21 @@ def test_the_claim_figures_are_written(tmp_path, study):
     assert np.isfinite(study.seconds)
 
 
-@pytest.mark.parametrize(("flag", "value"), [("--mc", "-1"), ("--jobs", "-2")])
+@pytest.mark.parametrize(("flag", "value"), [("--mc", "-1"), ("--jobs", "-2"), ("--seed", "-1")])
 def test_negative_study_options_are_one_line_errors(tmp_path, capsys, flag, value):
     args = ["reproduce", "--out", str(tmp_path), "--no-figures", flag, value]
-    if flag == "--jobs":
+    if flag != "--mc":
         args += ["--mc", "1"]
+    start = time.monotonic()
     assert main(args) == 2
     err = capsys.readouterr().err
     assert err.startswith(f"error: {flag}: ") and err.count("\n") == 1
+    # refused before the paper's scenarios run (they take seconds), not after the whole run
+    assert time.monotonic() - start < 1.0
+    assert not any(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize(("n", "seed"), [(0, 0), (1, -1), (1, 1.5), (True, 0)])
+def test_run_study_refuses_bad_sizes_and_seeds_before_it_runs(n, seed):
+    with pytest.raises(dmpkit.DMPError, match="n must be|seed must be"):
+        mc.run_study(n, seed)

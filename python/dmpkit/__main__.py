@@ -233,6 +233,8 @@ def reproduce(args: argparse.Namespace) -> int:
         raise DMPError(f"--mc: {args.mc} demonstrations; give N >= 1 (or leave it out)")
     if args.jobs < 0:
         raise DMPError(f"--jobs: {args.jobs} worker processes; give 1 or more (0: one per core)")
+    if args.seed < 0:  # checked before the run, which takes minutes, not after it
+        raise DMPError(f"--seed: {args.seed}; seeds are integers >= 0 (numpy.random.default_rng)")
     t_start = time.perf_counter()
     results: dict[str, dict[str, sc.Outcome]] = {}
     runs = []

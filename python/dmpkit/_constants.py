@@ -33,6 +33,11 @@ CUSTOM_DIRECTION_TOL = 1e-6
 #: Largest orientation error ||e_Q|| (rad) an execution may reach: beyond it exp(-e_Q/2) no
 #: longer resolves the rotation to 1e-10 rad, so the quaternion output would be finite garbage.
 ORIENTATION_ERROR_MAX = 1e6
+#: `train="ls"` without ridge: warn when cond(Φ) exceeds this (math.md §6). Evenly spread samples
+#: give 200-700 with the default kernel width, at most 1e6 up to kernel_width = 2; beyond it a
+#: relative error of 1e-8 in the targets can move the weights by their own size, so they are no
+#: longer determined by the demonstration.
+ILL_CONDITIONED_COND = 1e8
 #: Kernels with shifted activation below this may be skipped in the forcing sum (math.md §2).
 KERNEL_NEGLIGIBLE = 1e-16
 

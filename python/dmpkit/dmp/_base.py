@@ -47,7 +47,11 @@ PARAMETERS = """\
     train : {"lwr", "ls"}, default "lwr"
         Locally weighted regression (the paper's) or least squares (math.md §6).
     ridge : float, default 0
-        Ridge regularisation lambda >= 0 for ``train="ls"``.
+        Ridge regularisation lambda >= 0 for ``train="ls"``. Without it, a fit whose
+        least-squares system is ill-conditioned (condition number above 1e8: samples bunched
+        in time or with gaps, whose weights the demonstration does not determine) warns with a
+        :class:`~dmpkit.DMPWarning`; pass ``ridge=1e-6`` (or larger), fewer kernels, or samples
+        spread over the motion (math.md §6).
     kernel_width : float, default 1
         Scales every kernel's standard deviation (kappa of math.md §2).
     backend : {"rust", "numpy"}, default "rust"

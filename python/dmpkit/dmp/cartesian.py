@@ -141,6 +141,15 @@ class CartesianDMP(ModelBase, kind="cartesian"):
         DMPError
             Bad input, or a demonstration the formulation cannot encode.
 
+        Warns
+        -----
+        DMPWarning
+            ``train="ls"`` without ridge on an ill-conditioned least-squares system (condition
+            number above 1e8: samples bunched in time or with gaps): the weights are not
+            determined by the demonstration; pass ``ridge=1e-6`` (or larger), fewer kernels, or
+            samples spread over the motion. ``original`` with a nearly zero coordinate of the
+            start-goal difference (its forcing term amplified more than 100x).
+
         Notes
         -----
         The model is replaced only by a successful fit: if the demonstration is refused, or a

@@ -171,7 +171,8 @@ class OrientationEngine(EngineBase):
         c = centers(self.n_kernels, self.alpha_x, duration, tau_d)
         h = widths(c, self.kernel_width)
         check_kernels(c, h, self.n_kernels, self.kernel_width, self.alpha_x)
-        w = weights(self.train, x, fd, c, h, self.ridge)
+        w, ls_warnings = weights(self.train, x, fd, c, h, self.ridge, "orientation")
+        warnings += ls_warnings
         normal = demo_plane_normal(e)
         self._fit = SimpleNamespace(
             weights=readonly(w),

@@ -184,7 +184,9 @@ class PositionEngine(EngineBase):
         c = centers(self.n_kernels, self.alpha_x, duration, tau_d)
         h = widths(c, self.kernel_width)
         check_kernels(c, h, self.n_kernels, self.kernel_width, self.alpha_x)
-        w = weights(self.train, x, fd, c, h, self.ridge)
+        what = "position" if type(self)._dims == 3 else "demonstrated"  # the core's words
+        w, ls_warnings = weights(self.train, x, fd, c, h, self.ridge, what)
+        warnings += ls_warnings
         normal = demo_plane_normal(y) if d == 3 else None  # a plane in space: 3-D only
         self._fit = SimpleNamespace(
             weights=readonly(w),

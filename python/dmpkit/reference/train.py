@@ -10,13 +10,19 @@ import math
 
 import numpy as np
 
-from dmpkit._constants import GLOBAL_REFUSE_REL, ORIGINAL_REFUSE_REL, ORIGINAL_WARN_REL
+from dmpkit._constants import (
+    GLOBAL_REFUSE_REL,
+    ILL_CONDITIONED_COND,
+    ORIGINAL_REFUSE_REL,
+    ORIGINAL_WARN_REL,
+)
 from dmpkit._errors import DMPError
 
 from .basis import kernels, shifted_kernels
 
 __all__ = [
     "gradient",
+    "ill_conditioned_warnings",
     "ls_weights",
     "lwr_weights",
     "orientation_targets",
@@ -206,14 +212,10 @@ def lwr_weights(x: np.ndarray, fd: np.ndarray, c: np.ndarray, h: np.ndarray) -> 
     return w
 
 
-def ls_weights(
+def _ls_solve(
     x: np.ndarray, fd: np.ndarray, c: np.ndarray, h: np.ndarray, ridge: float
-) -> np.ndarray:
-    """Least squares over ``Φ_ki = x_k Ψ̃_i(x_k)/Σ_j Ψ̃_j(x_k)`` with ridge ``λ`` (math.md §6).
-
-    ``lstsq([Φ; √λ I] w = [F_d; 0])`` with the default ``rcond`` (ARCHITECTURE.md); plain
-    ``lstsq(Φ, F_d)`` when ``λ = 0``. Returns shape (N, 3).
-    """
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`ls_weights` and the singular values of the system ``lstsq`` solved."""
     n = c.shape[0]
     phi = np.empty((x.shape[0], n))
     for k in range(x.shape[0]):
@@ -224,18 +226,76 @@ def ls_weights(
     else:
         a = np.vstack([phi, math.sqrt(ridge) * np.eye(n)])
         b = np.vstack([fd, np.zeros((n, fd.shape[1]))])
-    w, _, _, _ = np.linalg.lstsq(a, b, rcond=None)
-    return w
+    w, _, _, s = np.linalg.lstsq(a, b, rcond=None)
+    return w, s
+
+
+def ls_weights(
+    x: np.ndarray, fd: np.ndarray, c: np.ndarray, h: np.ndarray, ridge: float
+) -> np.ndarray:
+    """Least squares over ``Φ_ki = x_k Ψ̃_i(x_k)/Σ_j Ψ̃_j(x_k)`` with ridge ``λ`` (math.md §6).
+
+    ``lstsq([Φ; √λ I] w = [F_d; 0])`` with the default ``rcond`` (ARCHITECTURE.md); plain
+    ``lstsq(Φ, F_d)`` when ``λ = 0``. Returns shape (N, 3).
+    """
+    return _ls_solve(x, fd, c, h, ridge)[0]
+
+
+def _magnitude(v: float) -> str:
+    """``3e12``, ``inf``: one significant digit (the core's ``display::show_magnitude``)."""
+    text = f"{v:.0e}"
+    if "e" not in text:  # inf
+        return text
+    mantissa, exponent = text.split("e")
+    return f"{mantissa}e{int(exponent)}"
+
+
+def ill_conditioned_warnings(what: str, n_samples: int, n_kernels: int, cond: float) -> list[str]:
+    """The warning of least squares without ridge whose ``cond(Φ)`` exceeds
+    ``ILL_CONDITIONED_COND`` (math.md §6), for ``n_samples`` ``what`` samples ("position").
+
+    At ``lstsq``'s cut-off ``cond ≥ 1/(ε·max(T, N))`` the system is singular to round-off and
+    the value, round-off itself, is not shown; below it one significant digit is.
+    """
+    if not cond > ILL_CONDITIONED_COND:
+        return []
+    if cond * np.finfo(np.float64).eps * max(n_samples, n_kernels) >= 1.0:
+        shown = "singular to round-off"
+    else:
+        shown = f"condition number {_magnitude(cond)}"
+    return [
+        f"least squares (train='ls') on {n_samples} {what} samples with {n_kernels} kernels is "
+        f"ill-conditioned ({shown}): the weights are not determined by the demonstration, so "
+        "they can be huge and a reproduction can leave the demonstration by far between its "
+        "samples; pass ridge=1e-6 (or larger), use fewer kernels, or record samples spread over "
+        "the whole motion"
+    ]
 
 
 def weights(
-    method: str, x: np.ndarray, fd: np.ndarray, c: np.ndarray, h: np.ndarray, ridge: float
-) -> np.ndarray:
-    """Weights by ``method`` (``"lwr"`` or ``"ls"``, math.md §6). Shape (N, 3)."""
+    method: str,
+    x: np.ndarray,
+    fd: np.ndarray,
+    c: np.ndarray,
+    h: np.ndarray,
+    ridge: float,
+    what: str,
+) -> tuple[np.ndarray, list[str]]:
+    """Weights by ``method`` (``"lwr"`` or ``"ls"``, math.md §6), shape (N, 3), and the warning
+    of an ill-conditioned least-squares fit without ridge (``what`` names the samples in it).
+
+    Without ridge ``lstsq`` solves ``Φ`` itself, so ``cond(Φ) = σ_1/σ_r`` over its
+    ``r = min(T, N)`` singular values (``numpy.linalg.cond``'s) is read off its answer.
+    """
+    messages: list[str] = []
     if method == "lwr":
         w = lwr_weights(x, fd, c, h)
     elif method == "ls":
-        w = ls_weights(x, fd, c, h, ridge)
+        w, s = _ls_solve(x, fd, c, h, ridge)
+        if ridge == 0.0:
+            with np.errstate(divide="ignore"):
+                cond = float(s[0] / s[-1]) if s[-1] > 0.0 else math.inf
+            messages = ill_conditioned_warnings(what, x.shape[0], c.shape[0], cond)
     else:
         raise DMPError(f"train must be one of ('lwr', 'ls'), got {method!r}")  # pragma: no cover
     if not np.all(np.isfinite(w)):
@@ -255,4 +315,4 @@ def weights(
             f"{j} sum beyond the floating-point range, so the forcing term could overflow); "
             "check the demonstration's units and the gains"
         )
-    return w
+    return w, messages

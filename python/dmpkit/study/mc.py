@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 import sys
 import time
 from collections.abc import Callable, Iterable
@@ -22,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from .. import scenarios as sc
+from .._errors import DMPError
 from ..metrics import wilson_interval
 from . import claims as cl
 from .generator import Knobs, generate
@@ -247,6 +249,10 @@ def run_study(
         Every demonstration's verdicts and metric values, the sensitivity runs' shown shares
         and the time taken.
     """
+    if isinstance(n, bool) or not isinstance(n, numbers.Integral) or n < 1:
+        raise DMPError(f"n must be an integer >= 1 (demonstrations per scenario), got {n!r}")
+    if isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or seed < 0:
+        raise DMPError(f"seed must be an integer >= 0, got {seed!r}")
     t0 = time.perf_counter()
     base = Knobs()
     verdicts, metrics = _collect(range(seed, seed + n), base, "study", clik, n, jobs)

@@ -31,6 +31,14 @@ pub const CUSTOM_DIRECTION_TOL: f64 = 1e-6;
 /// error describes, `exp(−e_Q/2)`, is no longer resolved to 1e-10 rad (the spacing of doubles
 /// near `5e5`), so the quaternion output would be finite garbage. No motion turns 80 000 times.
 pub const ORIENTATION_ERROR_MAX: f64 = 1e6;
+/// `train = "ls"` without ridge: warn when `cond(Φ)` exceeds this (math.md §6). Evenly spread
+/// samples give 200–700 with the default kernel width and at most 1e6 up to `kernel_width = 2`
+/// (400 kernels; wider kernels pass 1e8 at a few hundred, their weights large and alternating).
+/// Beyond it the samples fix some combinations of the weights 1e8 times more weakly than
+/// others, so a relative error of 1e-8 in the targets (their numerical derivatives err far more)
+/// moves the weights by their own size: they are no longer determined by the demonstration (a
+/// gap in the samples: weights of 1e8 and a reproduction a kilometre off).
+pub const ILL_CONDITIONED_COND: f64 = 1e8;
 /// Kernels whose shifted activation is below this may be skipped in the forcing sum (math.md §2).
 pub const KERNEL_NEGLIGIBLE: f64 = 1e-16;
 /// Largest number of samples a whole-trajectory call returns; longer runs step a runner.

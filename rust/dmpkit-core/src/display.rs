@@ -7,6 +7,12 @@ pub fn show(v: f64) -> String {
     format!("{v:?}")
 }
 
+/// A float whose further digits mean nothing (a condition number) with one significant
+/// digit: `3e12`, `inf`.
+pub fn show_magnitude(v: f64) -> String {
+    format!("{v:.0e}")
+}
+
 /// Floats in a message, `[a, b, c]` as [`show`] writes each.
 pub fn show_all(v: &[f64]) -> String {
     let shown: Vec<String> = v.iter().map(|c| show(*c)).collect();
@@ -51,6 +57,9 @@ mod tests {
         assert_eq!(show(0.1), "0.1");
         assert_eq!(show(1e300), "1e300");
         assert_eq!(show_all(&[1.0, f64::NAN]), "[1.0, NaN]");
+        assert_eq!(show_magnitude(3.24e12), "3e12");
+        assert_eq!(show_magnitude(9.6e8), "1e9");
+        assert_eq!(show_magnitude(f64::INFINITY), "inf");
     }
 
     #[test]

@@ -177,7 +177,8 @@ impl Formulation {
 
     /// The law of math.md §3–4 (in any dimension) for an execution, fixed at its start
     /// (math.md §7), written into `law` with the work vectors `work`: no allocation in any
-    /// dimension (except to check a custom rotation of a dynamic dimension), so a goal filter
+    /// dimension (except to check the determinant of a custom rotation of more than 3 dimensions,
+    /// once per work space), so a goal filter
     /// can recompute the law at every step (math.md §11). `law` must have been made for this
     /// formulation ([`Law::zeros`]). On error `law` is unspecified.
     ///
@@ -237,7 +238,9 @@ impl Formulation {
                     plane_normal,
                     m,
                     &mut work.plane,
+                    work.custom_checked,
                 )?;
+                work.custom_checked = matches!(rotation, RotationSpec::Custom(_));
                 *m *= n / nd;
             }
             _ => unreachable!("Law::zeros makes the scaling of the formulation's kind"),
@@ -280,6 +283,9 @@ where
     demo_dir: Vector<D>,
     new_dir: Vector<D>,
     plane: Vector<D>,
+    /// A custom `R_g` passed its matrix checks in a law made with this work space (an
+    /// execution's spec does not change): later laws check only `R n_d = n`.
+    custom_checked: bool,
 }
 
 impl<D: Dim> LawWork<D>
@@ -293,6 +299,7 @@ where
             demo_dir: z.clone(),
             new_dir: z.clone(),
             plane: z,
+            custom_checked: false,
         }
     }
 }
@@ -401,13 +408,20 @@ where
     }
 }
 
+/// Whether `global` cannot execute a motion whose start-to-goal vector has norm `new_norm`
+/// (`demo_norm` the demonstration's): the new goal equals the new start (math.md §7).
+#[inline]
+pub(crate) fn global_degenerate(new_norm: f64, demo_norm: f64) -> bool {
+    new_norm <= GLOBAL_REFUSE_REL * demo_norm
+}
+
 /// Checks an execution's `‖new‖` against the demo's for `global` (math.md §7).
 pub(crate) fn check_global_execution(
     new_norm: f64,
     demo_norm: f64,
     quantity: Quantity,
 ) -> Result<()> {
-    if new_norm <= GLOBAL_REFUSE_REL * demo_norm {
+    if global_degenerate(new_norm, demo_norm) {
         return Err(DmpError::DegenerateExecution {
             formulation: Formulation::Global,
             reason: format!(

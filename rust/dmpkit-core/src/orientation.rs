@@ -267,6 +267,7 @@ impl OrientationDmp {
         }
         // the preparation is three passes over the samples: check for an interruption in each
         let mut ticker = Ticker::new();
+        ticker.checkpoint()?; // after check_times' pass
         let mut qs = memory::with_capacity(q.len())?;
         for (k, a) in q.iter().enumerate() {
             ticker.tick(k)?;
@@ -277,7 +278,9 @@ impl OrientationDmp {
                 })?,
             );
         }
+        ticker.checkpoint()?;
         make_sign_continuous(&mut qs);
+        ticker.checkpoint()?;
         let e = demo_error_branch(&qs, |k| ticker.tick(k))?;
         let e0 = e[0];
         let demo = DemoGeometry {
@@ -488,7 +491,8 @@ impl OrientationDmp {
         // the items share their phases: the kernel activations are computed once for all
         let plan = batch_plan(&fit.sys, b, steps, dt, tau, opts.integrator)?;
         if b > 0 {
-            parallel::run(b.saturating_mul(n), |stop| {
+            // an orientation step computes about 4 times the values of a 3-D position step
+            parallel::run(parallel::work(b.saturating_mul(n), 12), |stop| {
                 quat.par_chunks_mut(4 * n)
                     .zip(omega.par_chunks_mut(3 * n))
                     .zip(omega_dot.par_chunks_mut(3 * n))
@@ -496,10 +500,7 @@ impl OrientationDmp {
                     .zip(items.par_iter_mut())
                     .enumerate()
                     .try_for_each(|(i, ((((quat, omega), omega_dot), error), (goal, exec)))| {
-                        let tick = |k| match k % crate::interrupt::TICK_EVERY {
-                            0 => parallel::check(stop),
-                            _ => Ok(()),
-                        };
+                        let tick = |_| parallel::check(stop);
                         let goal = *goal;
                         let sink =
                             |k, s: &_| write_sample(s, goal, tau, k, quat, omega, omega_dot, error);
@@ -782,6 +783,9 @@ impl OrientationRunner {
     /// back.
     pub(crate) fn change_goal(&mut self, qg: Quat) -> Result<bool> {
         let (_, e0) = self.fit.exec_frame(self.start, qg, self.branch);
+        if self.fit.sys.no_law_for(&e0) {
+            return Ok(false); // checked first: the refusal's message would allocate
+        }
         let spare = self
             .exec
             .spare

@@ -456,17 +456,15 @@ where
         let plan = batch_plan(&fit.sys, b, steps, dt, tau, opts.integrator)?;
         let Trajectory { pos, vel, acc, .. } = &mut out;
         if b > 0 {
-            parallel::run(b.saturating_mul(n), |stop| {
+            parallel::run(parallel::work(b.saturating_mul(n), d), |stop| {
                 pos.par_chunks_mut(chunk)
                     .zip(vel.par_chunks_mut(chunk))
                     .zip(acc.par_chunks_mut(chunk))
                     .zip(items.par_iter_mut())
                     .enumerate()
                     .try_for_each(|(i, (((pos, vel), acc), exec))| {
-                        let tick = |k| match k % crate::interrupt::TICK_EVERY {
-                            0 => parallel::check(stop),
-                            _ => Ok(()),
-                        };
+                        // one atomic load per step: a step of a wide DMP can take long
+                        let tick = |_| parallel::check(stop);
                         let sink = |k, s: &_| write_point(s, tau, k, pos, vel, acc);
                         match &plan {
                             Some(p) => exec.run_planned(steps, dt, p, tick, sink)?,
@@ -645,6 +643,11 @@ where
         w.goal.copy_from(&self.goal);
         w.goal.axpy(decay, &self.filtered, 1.0);
         w.goal.axpy(-decay, &self.goal, 1.0);
+        w.new.copy_from(&w.goal);
+        w.new -= &self.start;
+        if self.fit.sys.no_law_for(&w.new) {
+            return Ok(NextGoal::KeepLaw);
+        }
         match self.law_into_spare() {
             Ok(()) => Ok(NextGoal::Law),
             Err(DmpError::DegenerateExecution { .. }) => Ok(NextGoal::KeepLaw),

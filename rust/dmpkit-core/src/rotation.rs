@@ -2,7 +2,7 @@
 //! generalisation to any dimension (math.md §5): the rotation by the angle between `n_d` and `n` in
 //! the plane they span, identity on its complement.
 
-use nalgebra::{DMatrix, DVector, Dim, Matrix3, Vector3};
+use nalgebra::{DMatrix, Dim, Matrix3, Vector3};
 
 use crate::constants::{
     CUSTOM_DIRECTION_TOL, CUSTOM_ORTHONORMAL_TOL, FREE_PARALLEL_TOL, PLANAR_PROJECTION_TOL,
@@ -188,15 +188,17 @@ pub fn scaling_rotation(
             Ok(workbench_rotation(n_d, n, &pw))
         }
         RotationSpec::Custom(r) => {
-            check_custom(r, n_d.as_slice(), n.as_slice())?;
+            check_custom(r, n_d.as_slice(), n.as_slice(), false)?;
             Ok(Matrix3::from_fn(|i, j| r[(i, j)]))
         }
     }
 }
 
 /// The checks of a caller-given `R_g` (math.md §5): square of the dimension, finite, orthogonal,
-/// determinant +1, and `R n_d = n`.
-fn check_custom(r: &DMatrix<f64>, n_d: &[f64], n: &[f64]) -> Result<()> {
+/// determinant +1, and `R n_d = n`. `matrix_checked`: the matrix itself passed before (an
+/// execution's goal change), so only `R n_d = n` is checked. Allocates nothing except for the
+/// determinant of a matrix of more than 3 dimensions, so a goal filter's laws do not allocate.
+fn check_custom(r: &DMatrix<f64>, n_d: &[f64], n: &[f64], matrix_checked: bool) -> Result<()> {
     let d = n_d.len();
     if r.shape() != (d, d) {
         return Err(DmpError::InvalidRotation(format!(
@@ -204,21 +206,42 @@ fn check_custom(r: &DMatrix<f64>, n_d: &[f64], n: &[f64]) -> Result<()> {
             r.shape()
         )));
     }
-    if !r.iter().all(|c| c.is_finite()) {
-        return Err(DmpError::InvalidRotation(format!(
-            "a custom R_g must be a finite ({d}, {d}) rotation matrix"
-        )));
+    if !matrix_checked {
+        if !r.iter().all(|c| c.is_finite()) {
+            return Err(DmpError::InvalidRotation(format!(
+                "a custom R_g must be a finite ({d}, {d}) rotation matrix"
+            )));
+        }
+        // max |RᵀR − I|, column by column
+        let mut ortho = 0.0_f64;
+        for i in 0..d {
+            for j in 0..d {
+                let dot = r.column(i).dot(&r.column(j));
+                ortho = ortho.max((dot - if i == j { 1.0 } else { 0.0 }).abs());
+            }
+        }
+        let det = match d {
+            1 => r[(0, 0)],
+            2 => r[(0, 0)] * r[(1, 1)] - r[(0, 1)] * r[(1, 0)],
+            3 => Matrix3::from_fn(|i, j| r[(i, j)]).determinant(),
+            _ => r.determinant(),
+        };
+        if ortho > CUSTOM_ORTHONORMAL_TOL || (det - 1.0).abs() > CUSTOM_ORTHONORMAL_TOL {
+            return Err(DmpError::InvalidRotation(format!(
+                "a custom R_g must be a proper rotation: max|RᵀR − I| = {ortho:.2e}, det R = \
+                 {det:.12} (tolerance {CUSTOM_ORTHONORMAL_TOL:e})"
+            )));
+        }
     }
-    let ortho = (r.transpose() * r - DMatrix::identity(d, d)).amax();
-    let det = r.determinant();
-    let miss = (r * DVector::from_column_slice(n_d) - DVector::from_column_slice(n)).norm();
-    if ortho > CUSTOM_ORTHONORMAL_TOL || (det - 1.0).abs() > CUSTOM_ORTHONORMAL_TOL {
-        return Err(DmpError::InvalidRotation(format!(
-            "a custom R_g must be a proper rotation: max|RᵀR − I| = {ortho:.2e}, det R = \
-             {det:.12} (tolerance {CUSTOM_ORTHONORMAL_TOL:e})"
-        )));
-    }
-    if miss > CUSTOM_DIRECTION_TOL {
+    // ‖R n_d − n‖, row by row
+    let miss = (0..d)
+        .map(|i| {
+            let row: f64 = (0..d).map(|j| r[(i, j)] * n_d[j]).sum();
+            (row - n[i]) * (row - n[i])
+        })
+        .sum::<f64>()
+        .sqrt();
+    if miss.is_nan() || miss > CUSTOM_DIRECTION_TOL {
         return Err(DmpError::InvalidRotation(format!(
             "a custom R_g must map the demonstration's start-to-goal direction to the new one, \
              but ‖R n_d − n‖ = {miss:.2e} > {CUSTOM_DIRECTION_TOL:e}; build it for these start \
@@ -231,18 +254,31 @@ fn check_custom(r: &DMatrix<f64>, n_d: &[f64], n: &[f64]) -> Result<()> {
 /// `R_g` in any dimension for unit directions `n_d → n` (math.md §5), written into `out`
 /// (`D × D`, allocation-free for `free`). In 3-D every mode of [`scaling_rotation`] applies (and
 /// gives its exact numbers); elsewhere `Planar` and `Workbench` are refused as 3-D modes.
-pub fn scaling_rotation_into<D: Dim>(
+/// `custom_checked`: a custom matrix passed its checks before (in this execution), so only
+/// `R n_d = n` is checked.
+pub(crate) fn scaling_rotation_into<D: Dim>(
     n_d: &Vector<D>,
     n: &Vector<D>,
     spec: &RotationSpec,
     demo_plane_normal: Option<&Vector3<f64>>,
     out: &mut Matrix<D>,
     plane: &mut Vector<D>,
+    custom_checked: bool,
 ) -> Result<()>
 where
     DefaultAllocator: Alloc<D>,
 {
     let d = n_d.len();
+    if let (3, RotationSpec::Custom(r)) = (d, spec) {
+        // (in 3-D too, without the checks of scaling_rotation's other modes)
+        check_custom(r, n_d.as_slice(), n.as_slice(), custom_checked)?;
+        for i in 0..3 {
+            for j in 0..3 {
+                out[(i, j)] = r[(i, j)];
+            }
+        }
+        return Ok(());
+    }
     if d == 3 {
         let r = scaling_rotation(
             &Vector3::from_column_slice(n_d.as_slice()),
@@ -263,7 +299,7 @@ where
             Ok(())
         }
         RotationSpec::Custom(r) => {
-            check_custom(r, n_d.as_slice(), n.as_slice())?;
+            check_custom(r, n_d.as_slice(), n.as_slice(), custom_checked)?;
             for i in 0..d {
                 for j in 0..d {
                     out[(i, j)] = r[(i, j)];
@@ -455,6 +491,7 @@ pub fn demo_plane_normal(points: &[Vector3<f64>]) -> Option<Vector3<f64>> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use nalgebra::DVector;
 
     const ROT_TOL: f64 = 1e-12; // round-off of building a rotation from O(1) unit vectors
 
@@ -626,12 +663,15 @@ mod tests {
         let spec = RotationSpec::Workbench {
             normal: Vector3::z(),
         };
-        let e =
-            scaling_rotation_into(&a, &b, &spec, None, &mut r, &mut nd(&[0.0, 0.0])).unwrap_err();
+        let e = scaling_rotation_into(&a, &b, &spec, None, &mut r, &mut nd(&[0.0, 0.0]), false)
+            .unwrap_err();
         assert!(e.to_string().contains("3-D modes"), "{e}");
         let custom = RotationSpec::Custom(DMatrix::from_row_slice(2, 2, &[0.0, -1.0, 1.0, 0.0]));
-        scaling_rotation_into(&a, &b, &custom, None, &mut r, &mut nd(&[0.0, 0.0])).unwrap();
+        scaling_rotation_into(&a, &b, &custom, None, &mut r, &mut nd(&[0.0, 0.0]), false).unwrap();
         let wrong = RotationSpec::Custom(DMatrix::identity(3, 3));
-        assert!(scaling_rotation_into(&a, &b, &wrong, None, &mut r, &mut nd(&[0.0, 0.0])).is_err());
+        assert!(
+            scaling_rotation_into(&a, &b, &wrong, None, &mut r, &mut nd(&[0.0, 0.0]), false)
+                .is_err()
+        );
     }
 }

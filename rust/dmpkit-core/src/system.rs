@@ -148,11 +148,13 @@ where
         }
     }
     let extent = largest_sq.sqrt().max(scaled);
-    let warnings = cfg
-        .formulation
-        .check_encodable(demo.quantity, demo.delta.as_slice(), extent)?;
+    let mut warnings =
+        cfg.formulation
+            .check_encodable(demo.quantity, demo.delta.as_slice(), extent)?;
 
+    ticker.checkpoint()?;
     let stencil = Stencil::new(t)?;
+    ticker.checkpoint()?;
     let yd = match y_dot {
         Some(v) => v,
         None => stencil.apply(y)?,
@@ -201,7 +203,9 @@ where
             cfg.kernel_width, cfg.n_kernels, cfg.alpha_x
         )));
     }
-    let weights = fit_weights(&basis, &x, &f, cfg.train, cfg.ridge)?;
+    let what = demo.quantity.name();
+    let (weights, ill_conditioned) = fit_weights(&basis, &x, &f, cfg.train, cfg.ridge, what)?;
+    warnings.extend(ill_conditioned);
     if let Some(i) = weights
         .column_iter()
         .position(|w| !w.iter().all(|c| c.is_finite()))
@@ -224,6 +228,7 @@ where
             .column_iter()
             .map(|c| Vector3::new(c[0], c[1], c[2]))
             .collect();
+        ticker.checkpoint()?;
         crate::rotation::demo_plane_normal(&points)
     } else {
         None
@@ -474,6 +479,17 @@ where
             plane_normal: self.plane_normal.as_ref(),
         };
         self.formulation.law_into(&input, law, work)
+    }
+
+    /// Whether this system has no law for the start-to-goal vector `new`: `global` with the new
+    /// goal at the new start (math.md §7). Allocates nothing (a goal filter asks at each step,
+    /// math.md §11, where [`FittedSystem::law_into`] would build its refusal's message).
+    pub(crate) fn no_law_for(&self, new: &Vector<D>) -> bool {
+        self.formulation == Formulation::Global
+            && crate::formulation::global_degenerate(
+                scaled_norm(new.as_slice()),
+                scaled_norm(self.demo_delta.as_slice()),
+            )
     }
 
     /// [`FittedSystem::law_into`] into a new law.

@@ -6,6 +6,8 @@ use nalgebra::{Dim, Dyn};
 use rayon::prelude::*;
 
 use crate::basis::Basis;
+use crate::constants::ILL_CONDITIONED_COND;
+use crate::display::show_magnitude;
 use crate::error::Result;
 use crate::linalg::{Alloc, Columns, DefaultAllocator, Vector};
 use crate::named::TrainMethod;
@@ -118,28 +120,64 @@ impl Stencil {
     }
 }
 
-/// Weights per kernel and dimension (math.md §6): one column per kernel.
+/// Weights per kernel and dimension (math.md §6): one column per kernel, and the warning of an
+/// ill-conditioned least-squares fit without ridge ([`ill_conditioned`]). `what` names the
+/// samples in it ("position").
 pub fn fit_weights<D: Dim>(
     basis: &Basis,
     x: &[f64],
     fd: &Columns<D>,
     method: TrainMethod,
     ridge: f64,
-) -> Result<Columns<D>>
+    what: &str,
+) -> Result<(Columns<D>, Option<String>)>
 where
     DefaultAllocator: Alloc<D>,
     Vector<D>: Send,
     Columns<D>: Sync,
 {
     match method {
-        TrainMethod::Lwr => lwr(basis, x, fd),
+        TrainMethod::Lwr => Ok((lwr(basis, x, fd)?, None)),
         TrainMethod::Ls => {
             let (d, _) = fd.shape_generic();
             // one column per sample is the row-major (T, D) the solver takes
-            let w = crate::least_squares::solve(basis, x, fd.as_slice(), d.value(), ridge)?;
-            Ok(Columns::<D>::from_vec_generic(d, Dyn(basis.len()), w))
+            let sol = crate::least_squares::solve(basis, x, fd.as_slice(), d.value(), ridge)?;
+            let warning = sol
+                .condition
+                .and_then(|c| ill_conditioned(what, x.len(), basis.len(), c));
+            let w = Columns::<D>::from_vec_generic(d, Dyn(basis.len()), sol.weights);
+            Ok((w, warning))
         }
     }
+}
+
+/// The warning of a least-squares fit without ridge on `samples` samples and `kernels` kernels
+/// whose `cond(Φ)` exceeds [`ILL_CONDITIONED_COND`] (math.md §6), else `None`. A condition
+/// number at `lstsq`'s cut-off `1/(ε·max(T, N))` or beyond is said to be singular to round-off
+/// (its value is round-off itself); below, one significant digit is shown (the NumPy reference
+/// computes it from the same singular values, and they agree to round-off times it).
+pub(crate) fn ill_conditioned(
+    what: &str,
+    samples: usize,
+    kernels: usize,
+    cond: f64,
+) -> Option<String> {
+    if cond.is_nan() || cond <= ILL_CONDITIONED_COND {
+        return None;
+    }
+    let singular = cond * f64::EPSILON * samples.max(kernels) as f64 >= 1.0;
+    let shown = if singular {
+        "singular to round-off".to_string()
+    } else {
+        format!("condition number {}", show_magnitude(cond))
+    };
+    Some(format!(
+        "least squares (train='ls') on {samples} {what} samples with {kernels} kernels is \
+         ill-conditioned ({shown}): the weights are not determined by the demonstration, so \
+         they can be huge and a reproduction can leave the demonstration by far between its \
+         samples; pass ridge=1e-6 (or larger), use fewer kernels, or record samples spread over \
+         the whole motion"
+    ))
 }
 
 /// Samples per block of kernel activations in [`lwr`] (two stack arrays of this many values).
@@ -215,7 +253,8 @@ where
     let (d, _) = fd.shape_generic();
     // Kernels are independent: split them over the cores (deterministic, same sums as serial).
     let windows = basis.sample_windows(x);
-    let work = windows.iter().map(|(lo, hi)| hi - lo).sum();
+    let samples = windows.iter().map(|(lo, hi)| hi - lo).sum();
+    let work = crate::parallel::work(samples, d.value());
     let cols: Vec<Vector<D>> = crate::parallel::run(work, |stop| {
         windows
             .par_iter()
@@ -283,6 +322,26 @@ mod tests {
                     assert!((g[(j, k)] - exact[j]).abs() < 1e-11, "k={k}");
                 }
             }
+        }
+    }
+
+    #[test]
+    fn ill_conditioned_least_squares_warns_above_the_bound() {
+        assert_eq!(
+            ill_conditioned("position", 300, 50, ILL_CONDITIONED_COND),
+            None
+        );
+        assert_eq!(ill_conditioned("position", 300, 50, 500.0), None);
+        let msg = ill_conditioned("position", 300, 50, 3.2e12).unwrap();
+        assert!(msg.starts_with(
+            "least squares (train='ls') on 300 position samples with 50 kernels is \
+             ill-conditioned (condition number 3e12): "
+        ));
+        assert!(msg.contains("pass ridge=1e-6"), "{msg}");
+        // at lstsq's cut-off 1/(ε·max(T, N)) ≈ 1.5e13 the value is round-off: not shown
+        for cond in [1.6e13, f64::INFINITY] {
+            let msg = ill_conditioned("orientation", 300, 50, cond).unwrap();
+            assert!(msg.contains("(singular to round-off)"), "{msg}");
         }
     }
 }
